@@ -1,0 +1,233 @@
+//! Building a synthetic object from boxes, and writing it in the PartNet-Mobility folder format.
+
+use std::fmt::Write;
+use std::path::Path;
+
+use nalgebra::{Point3, Vector3};
+
+use super::Category;
+use crate::asset::{JointKind, META_FILE, SEMANTICS_FILE, TriMesh, URDF_FILE};
+use crate::atomic::write_atomic;
+use crate::error::{Error, Result};
+
+/// A closed box between two corners, in metres.
+pub fn cuboid(min: [f64; 3], max: [f64; 3]) -> TriMesh {
+    let (a, b) = (Vector3::from(min), Vector3::from(max));
+    TriMesh::cuboid(Point3::from((a + b) / 2.0), (b - a).abs() / 2.0)
+}
+
+/// Several boxes as one mesh.
+pub fn boxes(parts: &[([f64; 3], [f64; 3])]) -> TriMesh {
+    let mut mesh = TriMesh::default();
+    for &(min, max) in parts {
+        mesh.append(
+            &cuboid(min, max),
+            &nalgebra::Isometry3::identity(),
+            &Vector3::repeat(1.0),
+        );
+    }
+    mesh
+}
+
+#[derive(Debug, Clone)]
+pub struct SyntheticLink {
+    pub part_name: String,
+    /// The semantics word: `heavy` for the body, `slider`, `hinge`, or `static` for fixed parts.
+    pub word: &'static str,
+    /// Geometry in the object frame, at rest.
+    pub mesh: TriMesh,
+    /// The link frame's origin in the object frame: the joint's axis point.
+    pub frame: Vector3<f64>,
+}
+
+/// How a new part is joined to its parent: a joint whose axis passes through `anchor`, with limits from 0.
+#[derive(Debug, Clone, Copy)]
+pub struct Mount {
+    pub kind: JointKind,
+    pub anchor: [f64; 3],
+    pub axis: [f64; 3],
+    pub limits: Option<(f64, f64)>,
+}
+
+impl Mount {
+    pub fn prismatic(anchor: [f64; 3], axis: [f64; 3], travel: f64) -> Self {
+        Self {
+            kind: JointKind::Prismatic,
+            anchor,
+            axis,
+            limits: Some((0.0, travel)),
+        }
+    }
+    pub fn revolute(anchor: [f64; 3], axis: [f64; 3], upper: f64) -> Self {
+        Self {
+            kind: JointKind::Revolute,
+            anchor,
+            axis,
+            limits: Some((0.0, upper)),
+        }
+    }
+    pub fn fixed(anchor: [f64; 3]) -> Self {
+        Self {
+            kind: JointKind::Fixed,
+            anchor,
+            axis: [1.0, 0.0, 0.0],
+            limits: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct SyntheticJoint {
+    pub kind: JointKind,
+    pub parent: usize,
+    pub child: usize,
+    pub axis: Vector3<f64>,
+    pub limits: Option<(f64, f64)>,
+}
+
+/// A generated object, kept in memory until written.
+#[derive(Debug, Clone)]
+pub struct SyntheticObject {
+    pub id: String,
+    pub category: Category,
+    pub links: Vec<SyntheticLink>,
+    pub joints: Vec<SyntheticJoint>,
+}
+
+impl SyntheticObject {
+    /// An object holding only its root body, which is fixed to the empty `base` frame.
+    pub fn new(id: String, category: Category, body_name: &str, body: TriMesh) -> Self {
+        Self {
+            id,
+            category,
+            links: vec![SyntheticLink {
+                part_name: body_name.to_string(),
+                word: "heavy",
+                mesh: body,
+                frame: Vector3::zeros(),
+            }],
+            joints: Vec::new(),
+        }
+    }
+
+    /// Adds a part under `parent`, joined by `mount`; returns its link index.
+    pub fn add(&mut self, parent: usize, part_name: &str, mount: Mount, mesh: TriMesh) -> usize {
+        let Mount {
+            kind,
+            anchor,
+            axis,
+            limits,
+        } = mount;
+        let word = match kind {
+            JointKind::Prismatic => "slider",
+            JointKind::Revolute | JointKind::Continuous => "hinge",
+            JointKind::Fixed => "static",
+        };
+        self.links.push(SyntheticLink {
+            part_name: part_name.to_string(),
+            word,
+            mesh,
+            frame: Vector3::from(anchor),
+        });
+        let child = self.links.len() - 1;
+        self.joints.push(SyntheticJoint {
+            kind,
+            parent,
+            child,
+            axis: Vector3::from(axis),
+            limits,
+        });
+        child
+    }
+
+    pub fn count(&self, kind: JointKind) -> usize {
+        self.joints.iter().filter(|j| j.kind == kind).count()
+    }
+
+    /// `mobility.urdf` text in PartNet-Mobility's style: an empty `base`, `link_k` and `joint_k`, the root joined
+    /// to `base` by a fixed joint, joint origins on the axis and visual origins their negation, and `<limit>`
+    /// with `lower`/`upper` only.
+    pub fn urdf(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "<?xml version=\"1.0\" ?>\n<robot name=\"{}\">", self.id);
+        let _ = writeln!(s, "\t<link name=\"base\"/>");
+        for (i, link) in self.links.iter().enumerate() {
+            let o = -link.frame + nalgebra::Vector3::repeat(0.0);
+            let _ = writeln!(
+                s,
+                "\t<link name=\"link_{i}\">\n\t\t<visual name=\"{}\">\n\t\t\t<origin xyz=\"{} {} {}\"/>\n\t\t\t<geometry>\n\t\t\t\t<mesh filename=\"textured_objs/link_{i}.obj\"/>\n\t\t\t</geometry>\n\t\t</visual>\n\t</link>",
+                link.part_name, o.x, o.y, o.z
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\t<joint name=\"joint_0\" type=\"fixed\">\n\t\t<origin xyz=\"0 0 0\"/>\n\t\t<child link=\"link_0\"/>\n\t\t<parent link=\"base\"/>\n\t</joint>"
+        );
+        for (k, joint) in self.joints.iter().enumerate() {
+            let o = self.links[joint.child].frame - self.links[joint.parent].frame;
+            let a = joint.axis;
+            let _ = write!(
+                s,
+                "\t<joint name=\"joint_{}\" type=\"{}\">\n\t\t<origin xyz=\"{} {} {}\"/>\n\t\t<axis xyz=\"{} {} {}\"/>\n\t\t<child link=\"link_{}\"/>\n\t\t<parent link=\"link_{}\"/>\n",
+                k + 1,
+                joint.kind.as_str(),
+                o.x,
+                o.y,
+                o.z,
+                a.x,
+                a.y,
+                a.z,
+                joint.child,
+                joint.parent
+            );
+            if let Some((lo, hi)) = joint.limits {
+                let _ = writeln!(s, "\t\t<limit lower=\"{lo}\" upper=\"{hi}\"/>");
+            }
+            let _ = writeln!(s, "\t</joint>");
+        }
+        s.push_str("</robot>\n");
+        s
+    }
+
+    pub fn semantics(&self) -> String {
+        self.links
+            .iter()
+            .enumerate()
+            .map(|(i, l)| format!("link_{i} {} {}\n", l.word, l.part_name))
+            .collect()
+    }
+
+    pub fn meta(&self) -> String {
+        serde_json::json!({
+            "model_cat": self.category.meta_name(),
+            "anno_id": self.id,
+            "source": "artigraph synthetic generator",
+            "units": "metres",
+        })
+        .to_string()
+    }
+
+    /// Writes `root/<id>/`. The folder is built under a hidden name and renamed into place, so a kill leaves
+    /// either a whole object or none; an existing whole object is kept (generation resumes).
+    pub fn write(&self, root: &Path) -> Result<()> {
+        let dir = root.join(&self.id);
+        if dir.join(URDF_FILE).exists() {
+            return Ok(());
+        }
+        let tmp = root.join(format!(".{}.partial", self.id));
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        }
+        for (i, link) in self.links.iter().enumerate() {
+            let path = tmp.join("textured_objs").join(format!("link_{i}.obj"));
+            write_atomic(&path, link.mesh.to_obj_string().as_bytes())?;
+        }
+        write_atomic(&tmp.join(SEMANTICS_FILE), self.semantics().as_bytes())?;
+        write_atomic(&tmp.join(META_FILE), self.meta().as_bytes())?;
+        write_atomic(&tmp.join(URDF_FILE), self.urdf().as_bytes())?;
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        }
+        std::fs::rename(&tmp, &dir).map_err(|e| Error::io(&dir, e))
+    }
+}

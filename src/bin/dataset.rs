@@ -1,0 +1,90 @@
+//! `dataset`: inspect a folder of objects.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use artigraph::asset::{DatasetSummary, object_dirs};
+use artigraph::atomic::write_atomic;
+use artigraph::cloud::{CaptureConfig, SurfaceModel};
+use artigraph::graph::{DEFAULT_NAME_TABLE, GraphDataset, NameTable};
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(about = "Inspect folders of articulated objects in the PartNet-Mobility format")]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Load every object (meshes included) and report objects, categories, parts, joints and failures.
+    Summary {
+        dir: PathBuf,
+        /// Also write the summary as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Build labeled graph samples from every object and report their count and throughput.
+    Samples {
+        dir: PathBuf,
+        /// Joint states drawn per instance.
+        #[arg(long, default_value_t = 10)]
+        poses: usize,
+        /// Points per cloud.
+        #[arg(long, default_value_t = 1024)]
+        points: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value = DEFAULT_NAME_TABLE)]
+        names: PathBuf,
+    },
+}
+
+fn main() -> Result<()> {
+    match Args::parse().command {
+        Command::Summary { dir, json } => {
+            let summary = DatasetSummary::of_folder(&dir)?;
+            print!("{}", summary.render());
+            if let Some(path) = json {
+                write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
+            }
+        }
+        Command::Samples {
+            dir,
+            poses,
+            points,
+            seed,
+            names,
+        } => {
+            let table = Arc::new(NameTable::load(&names)?);
+            let load_start = std::time::Instant::now();
+            let models = object_dirs(&dir)?
+                .iter()
+                .map(|d| SurfaceModel::load(d))
+                .collect::<artigraph::Result<Vec<_>>>()
+                .with_context(|| format!("loading {}", dir.display()))?;
+            let load_s = load_start.elapsed().as_secs_f64();
+            let capture = CaptureConfig::new().with_num_points(points);
+            let refs: Vec<&SurfaceModel> = models.iter().collect();
+            let start = std::time::Instant::now();
+            let dataset = GraphDataset::build(&refs, poses, &capture, seed, &table)?;
+            let secs = start.elapsed().as_secs_f64();
+            let n = dataset.samples.len();
+            let nodes: usize = dataset.samples.iter().map(|s| s.num_nodes).sum();
+            println!(
+                "objects          {} (loaded in {load_s:.2} s)",
+                models.len()
+            );
+            println!("samples          {n} ({poses} poses each, {points} points)");
+            println!("nodes per sample {:.2}", nodes as f64 / n.max(1) as f64);
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+            println!(
+                "labeled clouds/s {:.1} ({secs:.2} s on {threads} threads)",
+                n as f64 / secs
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,163 @@
+//! Labeled 360° point clouds of an object in a given joint state.
+
+use std::path::Path;
+
+use burn::config::Config;
+use nalgebra::{Point3, Vector3};
+use rand::seq::SliceRandom;
+
+use super::fps::farthest_point_sampling;
+use super::kinematics::forward_kinematics;
+use super::surface::SurfaceSampler;
+use crate::asset::{ArticulatedObject, PartGraph, TriMesh, load_geometry, load_object};
+use crate::error::Error;
+
+#[derive(Config, Debug)]
+pub struct CaptureConfig {
+    /// Points per cloud after farthest-point sampling (N).
+    #[config(default = 1024)]
+    pub num_points: usize,
+    /// Surface samples drawn per kept point before farthest-point sampling.
+    #[config(default = 4)]
+    pub oversample: usize,
+}
+
+/// One cloud: points centred and scaled into the unit sphere, with a class-agnostic part label per point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabeledCloud {
+    /// [num_points, 3], in the unit sphere.
+    pub points: Vec<[f32; 3]>,
+    /// [num_points]: labels 0..num_parts, a fresh random order of the parts in every cloud.
+    pub labels: Vec<u32>,
+    /// [num_parts]: the part index (in [`PartGraph::parts`]) behind each label.
+    pub label_part: Vec<usize>,
+    /// Object-frame centre subtracted before scaling.
+    pub centre: [f64; 3],
+    /// Object units (metres for synthetic objects) per unit of `points`: errors in metres multiply by it.
+    pub scale: f64,
+}
+
+/// An object with its meshes and part graph, ready to be captured in many poses.
+#[derive(Debug, Clone)]
+pub struct SurfaceModel {
+    pub object: ArticulatedObject,
+    pub parts: PartGraph,
+    /// Per link, its merged mesh in the link frame.
+    pub meshes: Vec<TriMesh>,
+    samplers: Vec<SurfaceSampler>,
+}
+
+impl SurfaceModel {
+    /// Fails when a part's geometry has zero area, since such a part could get no points.
+    pub fn new(object: ArticulatedObject, meshes: Vec<TriMesh>) -> crate::Result<Self> {
+        let parts = PartGraph::new(&object);
+        let samplers: Vec<SurfaceSampler> = meshes.iter().map(SurfaceSampler::new).collect();
+        for part in &parts.parts {
+            if samplers[part.link].area() <= 0.0 {
+                return Err(Error::Link {
+                    path: object.source().to_path_buf(),
+                    link: object.links()[part.link].name.clone(),
+                    problem: "its meshes have zero surface area, so it can get no points".into(),
+                });
+            }
+        }
+        if parts.parts.is_empty() {
+            return Err(Error::Invalid {
+                path: object.source().to_path_buf(),
+                problem: "no link has geometry, so the object has no parts".into(),
+            });
+        }
+        Ok(Self {
+            object,
+            parts,
+            meshes,
+            samplers,
+        })
+    }
+
+    /// Loads the object folder and its meshes.
+    pub fn load(dir: &Path) -> crate::Result<Self> {
+        let object = load_object(dir)?;
+        let meshes = load_geometry(&object)?;
+        Self::new(object, meshes)
+    }
+
+    /// Samples the surface in joint state `q`, keeps `num_points` by farthest-point sampling with every part
+    /// keeping at least one point, normalises into the unit sphere and labels the parts in a random order.
+    pub fn capture(
+        &self,
+        q: &[f64],
+        config: &CaptureConfig,
+        rng: &mut impl rand::Rng,
+    ) -> crate::Result<LabeledCloud> {
+        let num_parts = self.parts.parts.len();
+        if num_parts > config.num_points {
+            return Err(Error::Invalid {
+                path: self.object.source().to_path_buf(),
+                problem: format!(
+                    "{num_parts} parts cannot each keep a point in a cloud of {} points",
+                    config.num_points
+                ),
+            });
+        }
+        let poses = forward_kinematics(&self.object, q);
+        let raw_total = config.num_points * config.oversample.max(1);
+        let total_area: f64 = self
+            .parts
+            .parts
+            .iter()
+            .map(|p| self.samplers[p.link].area())
+            .sum();
+        let mut raw: Vec<Point3<f64>> = Vec::with_capacity(raw_total + num_parts);
+        let mut raw_part = Vec::with_capacity(raw_total + num_parts);
+        let mut seeds = Vec::with_capacity(num_parts);
+        for (k, part) in self.parts.parts.iter().enumerate() {
+            let sampler = &self.samplers[part.link];
+            let n = ((raw_total as f64 * sampler.area() / total_area).round() as usize).max(1);
+            seeds.push(raw.len());
+            sampler.sample_into(&self.meshes[part.link], &poses[part.link], n, rng, &mut raw);
+            raw_part.resize(raw.len(), k);
+        }
+        let raw32: Vec<[f32; 3]> = raw
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+            .collect();
+        let keep = farthest_point_sampling(&raw32, config.num_points, &seeds);
+
+        let centre = keep
+            .iter()
+            .fold(Vector3::zeros(), |acc, &i| acc + raw[i].coords)
+            / keep.len() as f64;
+        let scale = keep
+            .iter()
+            .map(|&i| (raw[i].coords - centre).norm())
+            .fold(0.0, f64::max);
+        if !(scale > 0.0 && scale.is_finite()) {
+            return Err(Error::Invalid {
+                path: self.object.source().to_path_buf(),
+                problem: "the sampled cloud has no extent".into(),
+            });
+        }
+        let mut label_part: Vec<usize> = (0..num_parts).collect();
+        label_part.shuffle(rng);
+        let mut label_of_part = vec![0u32; num_parts];
+        for (label, &part) in label_part.iter().enumerate() {
+            label_of_part[part] = label as u32;
+        }
+        let points = keep
+            .iter()
+            .map(|&i| {
+                let p = (raw[i].coords - centre) / scale;
+                [p.x as f32, p.y as f32, p.z as f32]
+            })
+            .collect();
+        let labels = keep.iter().map(|&i| label_of_part[raw_part[i]]).collect();
+        Ok(LabeledCloud {
+            points,
+            labels,
+            label_part,
+            centre: centre.into(),
+            scale,
+        })
+    }
+}

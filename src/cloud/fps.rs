@@ -1,0 +1,43 @@
+//! Farthest-point sampling on the host: it needs no gradients and is a tight loop over f32 triples.
+
+/// Picks `n` indices of `points`, each the farthest from those already picked. `seeds` are picked first, in
+/// order (this is how every part keeps a point); with no seeds the first point starts.
+///
+/// # Shapes
+/// `points`: [num_points, 3]; returns [min(n, num_points)].
+pub fn farthest_point_sampling(points: &[[f32; 3]], n: usize, seeds: &[usize]) -> Vec<usize> {
+    let n = n.min(points.len());
+    let mut picked = Vec::with_capacity(n);
+    if n == 0 {
+        return picked;
+    }
+    let mut dist = vec![f32::INFINITY; points.len()];
+    // Folds the new point into the distances and returns the farthest point, in one pass.
+    let take = |i: usize, dist: &mut [f32]| -> usize {
+        let c = points[i];
+        let (mut far, mut far_d) = (0, f32::NEG_INFINITY);
+        for (k, (d, p)) in dist.iter_mut().zip(points).enumerate() {
+            let (dx, dy, dz) = (p[0] - c[0], p[1] - c[1], p[2] - c[2]);
+            *d = d.min(dx * dx + dy * dy + dz * dz);
+            if *d > far_d {
+                far = k;
+                far_d = *d;
+            }
+        }
+        far
+    };
+    let mut next = 0;
+    for &s in seeds.iter().take(n) {
+        picked.push(s);
+        next = take(s, &mut dist);
+    }
+    if picked.is_empty() {
+        picked.push(0);
+        next = take(0, &mut dist);
+    }
+    while picked.len() < n {
+        picked.push(next);
+        next = take(next, &mut dist);
+    }
+    picked
+}

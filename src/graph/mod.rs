@@ -1,0 +1,14 @@
+//! Part graphs for message passing: the name table, samples with targets, splits, datasets and batches.
+
+mod batch;
+mod dataset;
+mod names;
+mod sample;
+
+pub use batch::{GraphBatch, GraphBatcher};
+pub use dataset::{
+    DatasetConfig, GraphDataset, Split, SplitDatasets, category_key, category_selected, pose_rng,
+    split_instances, stable_hash,
+};
+pub use names::{DEFAULT_NAME_TABLE, NameTable};
+pub use sample::{EdgeTarget, GraphSample, JointType, pair_index};

@@ -1,0 +1,116 @@
+//! The name table: part names and their language embeddings, the targets X^{p_i} of L_lang.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result, read_to_string};
+
+/// The table shipped in the repository (all-MiniLM-L6-v2 embeddings of 113 PartNet-Mobility part names).
+pub const DEFAULT_NAME_TABLE: &str = "datasets/part_name_embeddings.json";
+
+#[derive(serde::Deserialize)]
+struct NameTableFile {
+    dim: usize,
+    #[serde(default)]
+    model: String,
+    names: BTreeMap<String, Vec<f32>>,
+}
+
+/// Part names in sorted order, each with an embedding of `dim` floats.
+#[derive(Debug, Clone)]
+pub struct NameTable {
+    path: PathBuf,
+    model: String,
+    dim: usize,
+    names: Vec<String>,
+    /// [num_names, dim], row-major.
+    embeddings: Vec<f32>,
+    index: HashMap<String, usize>,
+}
+
+impl NameTable {
+    /// Reads a table in the format of `part_name_embeddings.json`: `{"dim": D, "names": {name: [D floats]}}`.
+    pub fn load(path: &Path) -> Result<Self> {
+        let file: NameTableFile =
+            serde_json::from_str(&read_to_string(path)?).map_err(|e| Error::Json {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        let invalid = |problem: String| Error::Invalid {
+            path: path.to_path_buf(),
+            problem,
+        };
+        if file.names.is_empty() || file.dim == 0 {
+            return Err(invalid("the table holds no names".into()));
+        }
+        let mut names = Vec::with_capacity(file.names.len());
+        let mut embeddings = Vec::with_capacity(file.names.len() * file.dim);
+        for (name, vector) in file.names {
+            if vector.len() != file.dim {
+                return Err(invalid(format!(
+                    "name `{name}` has {} values, not dim = {}",
+                    vector.len(),
+                    file.dim
+                )));
+            }
+            if !vector.iter().all(|v| v.is_finite()) {
+                return Err(invalid(format!("name `{name}` has a non-finite value")));
+            }
+            names.push(name);
+            embeddings.extend(vector);
+        }
+        let index = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.clone(), i))
+            .collect();
+        Ok(Self {
+            path: path.to_path_buf(),
+            model: file.model,
+            dim: file.dim,
+            names,
+            embeddings,
+            index,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+    pub fn model(&self) -> &str {
+        &self.model
+    }
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Index of `name`; `object` is named in the error when it is missing.
+    pub fn lookup(&self, name: &str, object: &Path) -> Result<usize> {
+        self.index
+            .get(name)
+            .copied()
+            .ok_or_else(|| Error::MissingName {
+                table: self.path.clone(),
+                name: name.to_string(),
+                object: object.to_path_buf(),
+            })
+    }
+
+    pub fn contains(&self, name: &str) -> bool {
+        self.index.contains_key(name)
+    }
+
+    /// Embedding row `i`: [dim].
+    pub fn embedding(&self, i: usize) -> &[f32] {
+        &self.embeddings[i * self.dim..(i + 1) * self.dim]
+    }
+}

@@ -1,0 +1,133 @@
+//! Graph samples: one labeled cloud as a part graph with every ordered pair a candidate edge, and its targets.
+
+use crate::asset::JointKind;
+use crate::cloud::{LabeledCloud, SurfaceModel};
+use crate::error::{Error, Result};
+use crate::graph::NameTable;
+
+/// The joint type the type head predicts. Continuous hinges count as revolute; fixed joints have none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum JointType {
+    Prismatic = 0,
+    Revolute = 1,
+}
+
+impl JointType {
+    pub fn of(kind: JointKind) -> Option<Self> {
+        match kind {
+            JointKind::Prismatic => Some(JointType::Prismatic),
+            JointKind::Revolute | JointKind::Continuous => Some(JointType::Revolute),
+            JointKind::Fixed => None,
+        }
+    }
+}
+
+/// Targets of one candidate edge (i, j), read as "i is the parent of j".
+#[derive(Debug, Clone, PartialEq)]
+pub struct EdgeTarget {
+    /// c': 1 when a joint (fixed ones included) joins parent i to child j.
+    pub connected: bool,
+    /// γ': `None` for unconnected pairs and fixed joints.
+    pub joint_type: Option<JointType>,
+    /// θ' in [0, 1] within the joint's range; `None` without a finite range.
+    pub state: Option<f32>,
+    /// The range [lower, upper] in radians or object units, for turning state errors into degrees or metres.
+    pub range: Option<[f32; 2]>,
+}
+
+/// One training or evaluation example.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraphSample {
+    pub object_id: String,
+    pub category: String,
+    /// [num_points, 3] and [num_points]: the cloud, labels in 0..num_nodes.
+    pub points: Vec<[f32; 3]>,
+    pub labels: Vec<u32>,
+    /// Object units per cloud unit.
+    pub scale: f32,
+    pub num_nodes: usize,
+    /// [num_nodes]: each node's part name and its row in the name table.
+    pub node_names: Vec<String>,
+    pub node_name_index: Vec<usize>,
+    /// [num_edges] of (source, target): every ordered pair i != j, row-major.
+    pub edge_index: Vec<[u32; 2]>,
+    /// [num_edges].
+    pub edges: Vec<EdgeTarget>,
+}
+
+impl GraphSample {
+    /// Builds the sample for `cloud`, captured from `model` in joint state `q`.
+    pub fn new(
+        model: &SurfaceModel,
+        cloud: LabeledCloud,
+        q: &[f64],
+        table: &NameTable,
+    ) -> Result<Self> {
+        let object = &model.object;
+        let num_nodes = cloud.label_part.len();
+        let mut node_of_part = vec![0usize; num_nodes];
+        for (node, &part) in cloud.label_part.iter().enumerate() {
+            node_of_part[part] = node;
+        }
+        let mut node_names = Vec::with_capacity(num_nodes);
+        let mut node_name_index = Vec::with_capacity(num_nodes);
+        for &part in &cloud.label_part {
+            let link = &object.links()[model.parts.parts[part].link];
+            let name = link.part_name.as_ref().ok_or_else(|| Error::UnnamedPart {
+                object: object.source().to_path_buf(),
+                link: link.name.clone(),
+            })?;
+            node_name_index.push(table.lookup(name, object.source())?);
+            node_names.push(name.clone());
+        }
+        let unconnected = EdgeTarget {
+            connected: false,
+            joint_type: None,
+            state: None,
+            range: None,
+        };
+        let mut edges = vec![unconnected; num_nodes * num_nodes.saturating_sub(1)];
+        let edge_index: Vec<[u32; 2]> = (0..num_nodes)
+            .flat_map(|i| {
+                (0..num_nodes)
+                    .filter(move |&j| j != i)
+                    .map(move |j| [i as u32, j as u32])
+            })
+            .collect();
+        for edge in &model.parts.edges {
+            let (i, j) = (node_of_part[edge.parent], node_of_part[edge.child]);
+            let target = &mut edges[pair_index(num_nodes, i, j)];
+            target.connected = true;
+            if let Some(jt) = edge.joint {
+                let joint = &object.joints()[jt];
+                target.joint_type = JointType::of(joint.kind);
+                if let Some(l) = joint.finite_range() {
+                    target.state = Some((((q[jt] - l.lower) / l.span()).clamp(0.0, 1.0)) as f32);
+                    target.range = Some([l.lower as f32, l.upper as f32]);
+                }
+            }
+        }
+        Ok(Self {
+            object_id: object.id().to_string(),
+            category: object.category().to_string(),
+            points: cloud.points,
+            labels: cloud.labels,
+            scale: cloud.scale as f32,
+            num_nodes,
+            node_names,
+            node_name_index,
+            edge_index,
+            edges,
+        })
+    }
+
+    pub fn num_edges(&self) -> usize {
+        self.edge_index.len()
+    }
+}
+
+/// Position of the ordered pair (i, j), i != j, in the row-major list of candidate edges.
+pub fn pair_index(num_nodes: usize, i: usize, j: usize) -> usize {
+    debug_assert!(i != j && i < num_nodes && j < num_nodes);
+    i * (num_nodes - 1) + if j > i { j - 1 } else { j }
+}

@@ -1,0 +1,16 @@
+//! artigraph: the configuration of an articulated object (part names, connectivity, joint types and states) from
+//! a labeled 360° point cloud, after "Decomposing the Configuration of an Articulated Object via Graph Neural
+//! Network".
+//!
+//! Data flows one way: [`asset`] (objects on disk) → [`cloud`] (labeled point clouds) → [`graph`] (samples and
+//! batches for the model).
+
+pub mod asset;
+pub mod atomic;
+pub mod cloud;
+pub mod device;
+pub mod error;
+pub mod graph;
+pub mod progress;
+
+pub use error::{Error, Result};

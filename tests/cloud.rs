@@ -1,0 +1,102 @@
+//! Labeled clouds: every part keeps a point, labels are a fresh permutation, points sit in the unit sphere.
+
+mod common;
+
+use std::collections::BTreeSet;
+
+use artigraph::asset::synthetic::Category;
+use artigraph::cloud::{CaptureConfig, farthest_point_sampling, sample_state};
+use artigraph::graph::pose_rng;
+
+#[test]
+fn every_part_gets_a_point_even_in_a_tiny_cloud() {
+    let dir = tempfile::tempdir().unwrap();
+    // 16 points against up to 13 parts with handles of a few cm²: area weighting alone would starve them.
+    let capture = CaptureConfig::new().with_num_points(16);
+    for category in Category::ALL {
+        for index in 0..6 {
+            let model = common::synthetic_model(dir.path(), category, index, 11);
+            let mut rng = pose_rng(1, model.object.id(), 0);
+            let q = sample_state(&model.object, &mut rng);
+            let cloud = model.capture(&q, &capture, &mut rng).unwrap();
+            let seen: BTreeSet<u32> = cloud.labels.iter().copied().collect();
+            assert_eq!(seen.len(), model.parts.parts.len(), "{}", model.object.id());
+        }
+    }
+}
+
+#[test]
+fn labels_are_a_fresh_permutation_and_points_fill_the_unit_sphere() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::synthetic_model(dir.path(), Category::StorageFurniture, 2, 4);
+    let n_parts = model.parts.parts.len();
+    let capture = CaptureConfig::new().with_num_points(512);
+    let mut orders = BTreeSet::new();
+    for pose in 0..12 {
+        let mut rng = pose_rng(7, model.object.id(), pose);
+        let q = sample_state(&model.object, &mut rng);
+        let cloud = model.capture(&q, &capture, &mut rng).unwrap();
+        assert_eq!(cloud.points.len(), 512);
+        let mut parts = cloud.label_part.clone();
+        parts.sort();
+        assert_eq!(
+            parts,
+            (0..n_parts).collect::<Vec<_>>(),
+            "label_part is a permutation"
+        );
+        assert!(cloud.labels.iter().all(|&l| (l as usize) < n_parts));
+        let radius = cloud
+            .points
+            .iter()
+            .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt())
+            .fold(0.0f32, f32::max);
+        assert!((radius - 1.0).abs() < 1e-4, "radius {radius}");
+        assert!(
+            cloud.scale > 0.1 && cloud.scale < 2.0,
+            "scale {} m",
+            cloud.scale
+        );
+        orders.insert(cloud.label_part.clone());
+    }
+    assert!(
+        n_parts < 2 || orders.len() > 1,
+        "the label order must change between samples"
+    );
+}
+
+#[test]
+fn captures_are_deterministic_per_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::synthetic_model(dir.path(), Category::Table, 0, 2);
+    let capture = CaptureConfig::new().with_num_points(128);
+    let run = |seed| {
+        let mut rng = pose_rng(seed, model.object.id(), 3);
+        let q = sample_state(&model.object, &mut rng);
+        model.capture(&q, &capture, &mut rng).unwrap()
+    };
+    assert_eq!(run(1), run(1));
+    assert_ne!(run(1).points, run(2).points);
+}
+
+#[test]
+fn farthest_point_sampling_takes_seeds_first_and_spreads_out() {
+    // A dense cluster near the origin plus four far corners: FPS must find the corners right after the seed.
+    let mut points: Vec<[f32; 3]> = (0..100).map(|i| [i as f32 * 1e-3, 0.0, 0.0]).collect();
+    points.extend([
+        [5.0, 5.0, 0.0],
+        [-5.0, 5.0, 0.0],
+        [5.0, -5.0, 0.0],
+        [-5.0, -5.0, 0.0],
+    ]);
+    let picked = farthest_point_sampling(&points, 5, &[50]);
+    assert_eq!(picked[0], 50);
+    let corners: BTreeSet<usize> = picked[1..].iter().copied().collect();
+    assert_eq!(corners, (100..104).collect());
+    let all = farthest_point_sampling(&points, 1000, &[]);
+    assert_eq!(all.len(), points.len());
+    assert_eq!(
+        all.iter().copied().collect::<BTreeSet<_>>().len(),
+        points.len(),
+        "no index twice"
+    );
+}

@@ -1,0 +1,66 @@
+//! Fixtures shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use artigraph::asset::synthetic::{Category, generate};
+use artigraph::cloud::SurfaceModel;
+use artigraph::graph::NameTable;
+
+/// `../shared/partnet-mobility`, or `None` with a printed reason when this checkout has no such folder.
+pub fn partnet_root() -> Option<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/partnet-mobility");
+    if root.is_dir() {
+        Some(root)
+    } else {
+        println!(
+            "skipped: {} is absent (the real objects live beside a checkout, never in it)",
+            root.display()
+        );
+        None
+    }
+}
+
+pub fn name_table() -> NameTable {
+    NameTable::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/part_name_embeddings.json"),
+    )
+    .unwrap()
+}
+
+/// Writes one synthetic object into `dir` and loads it back through the PartNet-Mobility loader.
+pub fn synthetic_model(dir: &Path, category: Category, index: usize, seed: u64) -> SurfaceModel {
+    let object = generate(category, index, seed);
+    object.write(dir).unwrap();
+    SurfaceModel::load(&dir.join(&object.id)).unwrap()
+}
+
+/// A minimal object folder: `urdf` as written, `semantics`, and a unit-cube OBJ at `textured_objs/cube.obj`.
+pub fn write_object(dir: &Path, urdf: &str, semantics: &str) -> PathBuf {
+    std::fs::create_dir_all(dir.join("textured_objs")).unwrap();
+    std::fs::write(dir.join("mobility.urdf"), urdf).unwrap();
+    std::fs::write(dir.join("semantics.txt"), semantics).unwrap();
+    std::fs::write(dir.join("textured_objs/cube.obj"), CUBE_OBJ).unwrap();
+    dir.to_path_buf()
+}
+
+pub const CUBE_OBJ: &str = "mtllib missing.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 4 8 7\nf 4 7 3\nf 1 5 8\nf 1 8 4\nf 2 3 7\nf 2 7 6\n";
+
+/// A two-part URDF in PartNet-Mobility's style (no effort/velocity), with `joint` spliced in as joint_0.
+pub fn two_part_urdf(joint: &str) -> String {
+    format!(
+        r#"<?xml version="1.0" ?>
+<robot name="fixture">
+  <link name="base"/>
+  <link name="link_0"><visual><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/cube.obj"/></geometry></visual></link>
+  <link name="link_1"><visual><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/cube.obj"/></geometry></visual></link>
+  {joint}
+  <joint name="joint_1" type="fixed"><origin rpy="1.570796326794897 0 -1.570796326794897" xyz="0 0 0"/><child link="link_1"/><parent link="base"/></joint>
+</robot>"#
+    )
+}
+
+pub const GOOD_JOINT: &str = r#"<joint name="joint_0" type="prismatic"><origin xyz="0 0 0"/><axis xyz="0 0 1"/><child link="link_0"/><parent link="link_1"/><limit lower="0" upper="0.5"/></joint>"#;
+
+pub const GOOD_SEMANTICS: &str = "link_0 slider drawer\nlink_1 heavy furniture_body\n";
