@@ -224,3 +224,41 @@ fn a_folder_without_urdf_fails_alone_in_the_summary() {
     assert!(summary.failed[0].path.ends_with("empty"));
     assert!(load_object(&dir.path().join("empty")).is_err());
 }
+
+#[test]
+fn a_semantics_line_for_an_unknown_link_names_its_line() {
+    let err = load(
+        &two_part_urdf(GOOD_JOINT),
+        "link_0 slider drawer\n\nlink_7 hinge door\n",
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, Error::Semantics { line: 3, .. }) && err.to_string().contains("link_7"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_link_with_two_parents_names_both_joints() {
+    let second =
+        r#"<joint name="joint_2" type="fixed"><child link="link_0"/><parent link="base"/></joint>"#;
+    let err = load(
+        &two_part_urdf(&format!("{GOOD_JOINT}{second}")),
+        GOOD_SEMANTICS,
+    )
+    .unwrap_err();
+    match err {
+        Error::TwoParents {
+            link,
+            first,
+            second,
+            ..
+        } => {
+            assert_eq!(
+                (link.as_str(), first.as_str(), second.as_str()),
+                ("link_0", "joint_0", "joint_2")
+            )
+        }
+        other => panic!("{other}"),
+    }
+}

@@ -112,7 +112,7 @@ impl ArticulatedObject {
         category: impl Into<String>,
         source: impl Into<PathBuf>,
         links: Vec<Link>,
-        mut joints: Vec<Joint>,
+        joints: Vec<Joint>,
     ) -> Result<Self> {
         let source = source.into();
         let path = || source.clone();
@@ -136,7 +136,7 @@ impl ArticulatedObject {
         let mut joint_names = HashMap::new();
         let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
         let mut joint_links = Vec::with_capacity(joints.len());
-        for (j, joint) in joints.iter_mut().enumerate() {
+        for (j, joint) in joints.iter().enumerate() {
             if joint_names.insert(joint.name.clone(), j).is_some() {
                 return Err(Error::DuplicateJoint {
                     path: path(),
@@ -183,7 +183,7 @@ impl ArticulatedObject {
                 return Err(Error::TwoParents {
                     path: path(),
                     link: joint.child.clone(),
-                    first: joints_name(first, &joint_names),
+                    first: joints[first].name.clone(),
                     second: joint.name.clone(),
                 });
             }
@@ -290,14 +290,6 @@ impl ArticulatedObject {
     pub fn joint_count(&self, kind: JointKind) -> usize {
         self.joints.iter().filter(|j| j.kind == kind).count()
     }
-}
-
-fn joints_name(j: usize, names: &HashMap<String, usize>) -> String {
-    names
-        .iter()
-        .find(|&(_, &v)| v == j)
-        .map(|(k, _)| k.clone())
-        .unwrap_or_default()
 }
 
 fn isometry_is_finite(iso: &Isometry3<f64>) -> bool {

@@ -25,11 +25,11 @@ pub fn load_object(dir: &Path) -> Result<ArticulatedObject> {
     let sem_path = dir.join(SEMANTICS_FILE);
     if sem_path.exists() {
         let entries = parse_semantics(&sem_path, &read_to_string(&sem_path)?)?;
-        for (name, _) in entries.iter() {
+        for (name, entry) in entries.iter() {
             if !links.iter().any(|l| &l.name == name) {
                 return Err(Error::Semantics {
                     path: sem_path.clone(),
-                    line: 0,
+                    line: entry.line,
                     problem: format!("names link `{name}`, which the URDF does not define"),
                 });
             }

@@ -14,6 +14,8 @@ pub struct SemanticEntry {
     pub link: String,
     pub joint_word: String,
     pub part_name: String,
+    /// 1-based line in the file, for errors found later.
+    pub line: usize,
 }
 
 /// Parses the file's text; blank lines are skipped, anything else must have three fields.
@@ -36,6 +38,7 @@ pub fn parse_semantics(path: &Path, text: &str) -> Result<HashMap<String, Semant
                     link: link.to_string(),
                     joint_word: word.to_string(),
                     part_name: name.to_string(),
+                    line: i + 1,
                 };
                 if entries.insert(link.to_string(), entry).is_some() {
                     return Err(err(format!("link `{link}` is named twice")));

@@ -127,3 +127,37 @@ fn handle_bar(
         [front + reach, centre[0] + hy, centre[1] + hz],
     )
 }
+
+/// A carcass open at the front (+x): bottom, top, two sides and a back, panels of thickness `t`.
+fn open_front_shell(x: [f64; 2], y: [f64; 2], h: f64, t: f64) -> crate::asset::TriMesh {
+    let ([x0, x1], [y0, y1]) = (x, y);
+    boxes(&[
+        ([x0, y0, 0.0], [x1, y1, t]),
+        ([x0, y0, h - t], [x1, y1, h]),
+        ([x0, y0, t], [x1, y0 + t, h - t]),
+        ([x0, y1 - t, t], [x1, y1, h - t]),
+        ([x0, y0 + t, t], [x0 + t, y1 - t, h - t]),
+    ])
+}
+
+/// A drawer: a front panel over [y0, y1] x [z0, z1] ending at x = `front`, and an open tray behind it reaching
+/// back to x = `back`, with walls up to `wall_top`.
+fn drawer_mesh(
+    front: f64,
+    back: f64,
+    slot: [f64; 4],
+    wall_top: f64,
+    t: f64,
+) -> crate::asset::TriMesh {
+    let [y0, y1, z0, z1] = slot;
+    boxes(&[
+        ([front - t, y0, z0], [front, y1, z1]),
+        ([back, y0 + t, z0], [front - t, y1 - t, z0 + t]),
+        ([back, y0 + t, z0 + t], [front - t, y0 + 2.0 * t, wall_top]),
+        ([back, y1 - 2.0 * t, z0 + t], [front - t, y1 - t, wall_top]),
+        (
+            [back, y0 + 2.0 * t, z0 + t],
+            [back + t, y1 - 2.0 * t, wall_top],
+        ),
+    ])
+}

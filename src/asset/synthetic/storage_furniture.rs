@@ -5,7 +5,7 @@
 
 use rand::{Rng, RngExt};
 
-use super::{Category, Mount, SyntheticObject, boxes, cuboid, handle_bar};
+use super::{Category, Mount, SyntheticObject, cuboid, drawer_mesh, handle_bar, open_front_shell};
 use crate::asset::TriMesh;
 
 const T: f64 = 0.018;
@@ -19,13 +19,7 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let h = rng.random_range(0.4..1.9);
     let d = rng.random_range(0.35..0.65);
     let (x0, x1, y0, y1) = (-d / 2.0, d / 2.0, -w / 2.0, w / 2.0);
-    let body = boxes(&[
-        ([x0, y0, 0.0], [x1, y1, T]),
-        ([x0, y0, h - T], [x1, y1, h]),
-        ([x0, y0, T], [x1, y0 + T, h - T]),
-        ([x0, y1 - T, T], [x1, y1, h - T]),
-        ([x0, y0 + T, T], [x0 + T, y1 - T, h - T]),
-    ]);
+    let body = open_front_shell([x0, x1], [y0, y1], h, T);
     let mut object = SyntheticObject::new(id, Category::StorageFurniture, "furniture_body", body);
 
     let n = pick(rng, &COUNT_WEIGHTS) + 1;
@@ -110,16 +104,7 @@ pub(super) fn add_drawer(
     let [y0, y1, z0, z1] = [slot[0] + GAP, slot[1] - GAP, slot[2] + GAP, slot[3] - GAP];
     let back = front - depth * 0.9;
     let wall_top = z1 - (z1 - z0) * 0.2;
-    let mesh = boxes(&[
-        ([front - T, y0, z0], [front, y1, z1]),
-        ([back, y0 + T, z0], [front - T, y1 - T, z0 + T]),
-        ([back, y0 + T, z0 + T], [front - T, y0 + 2.0 * T, wall_top]),
-        ([back, y1 - 2.0 * T, z0 + T], [front - T, y1 - T, wall_top]),
-        (
-            [back, y0 + 2.0 * T, z0 + T],
-            [back + T, y1 - 2.0 * T, wall_top],
-        ),
-    ]);
+    let mesh = drawer_mesh(front, back, [y0, y1, z0, z1], wall_top, T);
     let centre = [(y0 + y1) / 2.0, z1 - (z1 - z0) * 0.35];
     let length = ((y1 - y0) * 0.4).min(0.2);
     let handle = handle_bar(front, centre, length, false, 0.03);

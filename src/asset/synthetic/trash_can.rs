@@ -2,7 +2,7 @@
 
 use rand::{Rng, RngExt};
 
-use super::{Category, Mount, SyntheticObject, boxes, cuboid};
+use super::{Category, Mount, SyntheticObject, boxes, cuboid, drawer_mesh, open_front_shell};
 
 pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let w = rng.random_range(0.22..0.45);
@@ -31,25 +31,13 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
         object
     } else {
         // A cabinet-like housing open at the front, with a bin that slides out along +x.
-        let body = boxes(&[
-            ([x0, y0, 0.0], [x1, y1, t]),
-            ([x0, y0, h - t], [x1, y1, h]),
-            ([x0, y0, t], [x1, y0 + t, h - t]),
-            ([x0, y1 - t, t], [x1, y1, h - t]),
-            ([x0, y0 + t, t], [x0 + t, y1 - t, h - t]),
-        ]);
+        let body = open_front_shell([x0, x1], [y0, y1], h, t);
         let mut object = SyntheticObject::new(id, Category::TrashCan, "trashcan_body", body);
         let g = 0.004;
         let (by0, by1, bz0, bz1) = (y0 + t + g, y1 - t - g, t + g, h - t - g);
         let back = x0 + t + g;
         let wall = bz0 + (bz1 - bz0) * 0.8;
-        let bin = boxes(&[
-            ([x1 - t, by0, bz0], [x1, by1, bz1]),
-            ([back, by0, bz0], [x1 - t, by1, bz0 + t]),
-            ([back, by0, bz0 + t], [x1 - t, by0 + t, wall]),
-            ([back, by1 - t, bz0 + t], [x1 - t, by1, wall]),
-            ([back, by0 + t, bz0 + t], [back + t, by1 - t, wall]),
-        ]);
+        let bin = drawer_mesh(x1, back, [by0, by1, bz0, bz1], wall, t);
         let travel = (x1 - back) * rng.random_range(0.55..0.85);
         let anchor = [x1, 0.0, (bz0 + bz1) / 2.0];
         object.add(
