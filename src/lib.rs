@@ -11,6 +11,8 @@ pub mod cloud;
 pub mod device;
 pub mod error;
 pub mod graph;
+pub mod model;
 pub mod progress;
+pub mod train;
 
 pub use error::{Error, Result};

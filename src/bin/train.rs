@@ -1,0 +1,96 @@
+//! `train`: the whole method from one config. With no arguments it runs `configs/default.json` (embedded).
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use artigraph::device::DeviceChoice;
+use artigraph::train::run::{
+    RunConfig, ensure_data, ensure_part_embeddings, ensure_tokenizer, save_run_config,
+};
+use clap::{Parser, ValueEnum};
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Stage {
+    /// Generate the synthetic data when the data folder is empty.
+    Data,
+    /// Pretrain the tokenizer (the data stage first).
+    Dvae,
+    /// Cache the part embeddings ψ of the part data (the stages before first).
+    Embeddings,
+    /// Every stage built so far.
+    All,
+}
+
+#[derive(Parser)]
+#[command(about = "Train artigraph: data, the tokenizer, then the cached part embeddings")]
+struct Args {
+    /// A run config (JSON); without it, the embedded configs/default.json.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Overrides the config's run folder.
+    #[arg(long)]
+    run: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "all")]
+    stage: Stage,
+    #[arg(long, value_enum, default_value = "ndarray")]
+    device: DeviceChoice,
+    /// Continue an interrupted run from its last checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// Print the effective config as JSON and stop.
+    #[arg(long)]
+    print_config: bool,
+    /// Print the code's default config (what configs/default.json holds) and stop.
+    #[arg(long)]
+    print_defaults: bool,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    if args.print_defaults {
+        println!("{}", RunConfig::new());
+        return Ok(());
+    }
+    let mut config = match &args.config {
+        Some(path) => RunConfig::load(path)?,
+        None => RunConfig::embedded(),
+    };
+    if let Some(run) = &args.run {
+        config.run_dir = run.display().to_string();
+    }
+    if args.print_config {
+        println!("{config}");
+        return Ok(());
+    }
+    let device = args.device.device();
+    save_run_config(&config)?;
+    ensure_data(&config.tokenizer_data, &config.generate)?;
+    if args.stage == Stage::Data {
+        return Ok(());
+    }
+    let (tokenizer, report) = ensure_tokenizer(&config, &device, args.resume)?;
+    println!(
+        "tokenizer  cd_l1 {:.2}e-3  centroid {:.2}e-3  kl {:.3}  tokens {}/{}  ({:.0} s)",
+        report.cd_l1,
+        report.cd_l1_centroid,
+        report.kl,
+        report.tokens_used,
+        report.num_tokens,
+        report.wall_time_s
+    );
+    if args.stage == Stage::Dvae {
+        return Ok(());
+    }
+    ensure_data(&config.parts_data, &config.generate)?;
+    let start = std::time::Instant::now();
+    let parts = ensure_part_embeddings(&config, &tokenizer, &device)?;
+    println!(
+        "part embeddings  {} / {} / {} samples (train / valid / test), dim {}  ({:.1} s)",
+        parts.train.len(),
+        parts.valid.len(),
+        parts.test.len(),
+        parts.train.dim,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

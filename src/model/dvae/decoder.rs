@@ -1,0 +1,89 @@
+//! Point-BERT's FoldingNet-style decoder: coarse points per group from an MLP, then each folded into four fine
+//! points by a 2×2 grid.
+
+use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+
+/// The 2×2 folding grid's half-width, as in Point-BERT.
+const GRID: f32 = 0.05;
+
+#[derive(Module, Debug)]
+pub struct FoldingDecoder {
+    mlp: Vec<Linear>,
+    fold: Vec<Linear>,
+    fold_bn: Vec<BatchNorm>,
+    num_coarse: usize,
+}
+
+impl FoldingDecoder {
+    /// `group_size` (M) fine points per group, M / 4 coarse ones.
+    pub fn new(
+        input: usize,
+        mlp_hidden: usize,
+        fold_hidden: usize,
+        group_size: usize,
+        device: &Device,
+    ) -> Self {
+        let num_coarse = group_size / 4;
+        Self {
+            mlp: vec![
+                LinearConfig::new(input, mlp_hidden).init(device),
+                LinearConfig::new(mlp_hidden, mlp_hidden).init(device),
+                LinearConfig::new(mlp_hidden, 3 * num_coarse).init(device),
+            ],
+            fold: vec![
+                LinearConfig::new(input + 5, fold_hidden).init(device),
+                LinearConfig::new(fold_hidden, fold_hidden).init(device),
+                LinearConfig::new(fold_hidden, 3).init(device),
+            ],
+            fold_bn: vec![
+                BatchNormConfig::new(fold_hidden).init(device),
+                BatchNormConfig::new(fold_hidden).init(device),
+            ],
+            num_coarse,
+        }
+    }
+
+    /// # Shapes
+    /// `features`: [rows, C]; returns (coarse [rows, M/4, 3], fine [rows, M, 3]), both relative to group centres.
+    pub fn forward(&self, features: Tensor<2>) -> (Tensor<3>, Tensor<3>) {
+        let [rows, c] = features.dims();
+        let (mc, fine_n) = (self.num_coarse, 4 * self.num_coarse);
+        let mut h = features.clone();
+        for (i, layer) in self.mlp.iter().enumerate() {
+            h = layer.forward(h);
+            if i + 1 < self.mlp.len() {
+                h = relu(h);
+            }
+        }
+        let coarse = h.reshape([rows, mc, 3]);
+        let centre = coarse
+            .clone()
+            .unsqueeze_dim::<4>(2)
+            .expand([rows, mc, 4, 3])
+            .reshape([rows, fine_n, 3]);
+        let grid = Tensor::<2>::from_data(
+            TensorData::new(
+                vec![-GRID, -GRID, -GRID, GRID, GRID, -GRID, GRID, GRID],
+                [4, 2],
+            ),
+            &features.device(),
+        );
+        let seed = grid
+            .reshape([1, 1, 4, 2])
+            .expand([rows, mc, 4, 2])
+            .reshape([rows, fine_n, 2]);
+        let global = features.unsqueeze_dim::<3>(1).expand([rows, fine_n, c]);
+        let mut f =
+            Tensor::cat(vec![global, seed, centre.clone()], 2).reshape([rows * fine_n, c + 5]);
+        for (i, layer) in self.fold.iter().enumerate() {
+            f = layer.forward(f);
+            if let Some(bn) = self.fold_bn.get(i) {
+                f = relu(bn.forward(f));
+            }
+        }
+        let fine = f.reshape([rows, fine_n, 3]) + centre; // [rows, M, 3]
+        (coarse, fine)
+    }
+}

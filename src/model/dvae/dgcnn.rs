@@ -1,0 +1,99 @@
+//! Point-BERT's DGCNN over group centres: EdgeConv layers on a k-nearest-neighbour graph of the centres.
+
+use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig};
+use burn::prelude::*;
+use burn::tensor::activation::leaky_relu;
+
+/// One EdgeConv: for each centre and each of its k neighbours, [x_j − x_i, x_i] through a kernel-1 Conv2d
+/// (a Linear), GroupNorm(4), LeakyReLU(0.2), then the max over neighbours.
+#[derive(Module, Debug)]
+pub struct EdgeConv {
+    linear: Linear,
+    norm: GroupNorm,
+}
+
+impl EdgeConv {
+    pub fn new(input: usize, output: usize, device: &Device) -> Self {
+        Self {
+            linear: LinearConfig::new(2 * input, output)
+                .with_bias(false)
+                .init(device),
+            norm: GroupNormConfig::new(4, output).init(device),
+        }
+    }
+
+    /// # Shapes
+    /// `x`: [batch · G, C]; `neighbours`: [batch · G · k] row indices; returns [batch · G, output].
+    pub fn forward(
+        &self,
+        x: Tensor<2>,
+        neighbours: Tensor<1, Int>,
+        batch: usize,
+        k: usize,
+    ) -> Tensor<2> {
+        let [rows, c] = x.dims();
+        let g = rows / batch;
+        let x_j = x.clone().select(0, neighbours).reshape([rows, k, c]); // [rows, k, C]
+        let x_i = x.unsqueeze_dim::<3>(1).expand([rows, k, c]); // [rows, k, C]
+        let edge = Tensor::cat(vec![x_j - x_i.clone(), x_i], 2).reshape([rows * k, 2 * c]);
+        let h = self.linear.forward(edge); // [rows·k, out]
+        let out = h.dims()[1];
+        let h = group_norm_rows(&self.norm, h.reshape([batch, g * k, out])); // [batch, G·k, out]
+        leaky_relu(h, 0.2)
+            .reshape([rows, k, out])
+            .max_dim(1)
+            .squeeze_dim(1) // [rows, out]
+    }
+}
+
+/// GroupNorm over channels-last rows: [batch, L, C] → the same, normalised per sample as PyTorch's [batch, C, L].
+fn group_norm_rows(norm: &GroupNorm, x: Tensor<3>) -> Tensor<3> {
+    norm.forward(x.swap_dims(1, 2)).swap_dims(1, 2)
+}
+
+/// input Conv1d C_in→w, EdgeConv w→2w, 2w→4w, 4w→4w, 4w→8w, then the concatenation (18w) through Conv1d, GroupNorm(4)
+/// and LeakyReLU(0.2) to `output`. Point-BERT's sizes are w = 128 (18w = 2304).
+#[derive(Module, Debug)]
+pub struct Dgcnn {
+    input: Linear,
+    layers: Vec<EdgeConv>,
+    output: Linear,
+    output_norm: GroupNorm,
+}
+
+impl Dgcnn {
+    pub fn new(input: usize, width: usize, output: usize, device: &Device) -> Self {
+        let w = width;
+        let dims = [(w, 2 * w), (2 * w, 4 * w), (4 * w, 4 * w), (4 * w, 8 * w)];
+        Self {
+            input: LinearConfig::new(input, w).init(device),
+            layers: dims
+                .iter()
+                .map(|&(i, o)| EdgeConv::new(i, o, device))
+                .collect(),
+            output: LinearConfig::new(18 * w, output)
+                .with_bias(false)
+                .init(device),
+            output_norm: GroupNormConfig::new(4, output).init(device),
+        }
+    }
+
+    /// # Shapes
+    /// `features`: [batch, G, C_in]; `neighbours`: [batch · G · k] row indices of each centre's k nearest centres
+    /// (itself included); returns [batch, G, output].
+    pub fn forward(&self, features: Tensor<3>, neighbours: Tensor<1, Int>, k: usize) -> Tensor<3> {
+        let [batch, g, c] = features.dims();
+        let mut f = self.input.forward(features.reshape([batch * g, c])); // [rows, w]
+        let mut levels = Vec::with_capacity(self.layers.len());
+        for layer in &self.layers {
+            f = layer.forward(f, neighbours.clone(), batch, k);
+            levels.push(f.clone());
+        }
+        let f = self.output.forward(Tensor::cat(levels, 1)); // [rows, output]
+        let out = f.dims()[1];
+        leaky_relu(
+            group_norm_rows(&self.output_norm, f.reshape([batch, g, out])),
+            0.2,
+        )
+    }
+}

@@ -1,0 +1,221 @@
+//! Point-BERT's discrete VAE, the tokenizer: group encoder → DGCNN → token logits → Gumbel-softmax over a codebook →
+//! DGCNN → folding decoder.
+
+mod decoder;
+mod dgcnn;
+mod encoder;
+mod gumbel;
+
+pub use decoder::FoldingDecoder;
+pub use dgcnn::{Dgcnn, EdgeConv};
+pub use encoder::GroupEncoder;
+pub use gumbel::{cosine_schedule, gumbel_softmax, one_hot_argmax};
+
+use burn::module::Param;
+use burn::prelude::*;
+use burn::tensor::Distribution;
+use burn::tensor::activation::softmax;
+
+use super::chamfer::chamfer_l1;
+use crate::cloud::GroupingConfig;
+
+/// Every size of the tokenizer. The defaults pretrain in minutes on 2 cores; `configs/dvae_paper.json` holds
+/// the authors' sizes (1024 points, 64 × 32 groups, 8192 tokens of dimension 768, DGCNN width 128).
+#[derive(Config, Debug)]
+pub struct DvaeConfig {
+    #[config(default = "GroupingConfig::new()")]
+    pub grouping: GroupingConfig,
+    /// Neighbours per centre in the DGCNN graph.
+    #[config(default = 4)]
+    pub dgcnn_k: usize,
+    /// Point-BERT: [128, 256, 512].
+    #[config(default = "[32, 64, 64]")]
+    pub encoder_hidden: [usize; 3],
+    /// Point-BERT: 256.
+    #[config(default = 64)]
+    pub encoder_dim: usize,
+    /// Codebook entries. Point-BERT: 8192.
+    #[config(default = 256)]
+    pub num_tokens: usize,
+    /// φ's dimension, the shape embedding. Point-BERT: 256; the paper's embeddings: 768.
+    #[config(default = 256)]
+    pub token_dim: usize,
+    /// DGCNN base width w (layers 2w, 4w, 4w, 8w). Point-BERT: 128.
+    #[config(default = 16)]
+    pub dgcnn_width: usize,
+    /// Point-BERT: 256.
+    #[config(default = 64)]
+    pub decoder_dim: usize,
+    /// Hidden width of the coarse MLP. Point-BERT: 1024.
+    #[config(default = 128)]
+    pub decoder_mlp_hidden: usize,
+    /// Hidden width of the folding layers. Point-BERT: 512.
+    #[config(default = 32)]
+    pub decoder_fold_hidden: usize,
+    /// Group points are multiplied by this before the encoder and the decoder's points divided by it, so that
+    /// the networks work at unit scale: a group of a unit-sphere cloud spans about 0.1. Point-BERT: 1. Losses
+    /// and metrics stay in cloud units.
+    #[config(default = 10.0)]
+    pub point_scale: f64,
+}
+
+impl DvaeConfig {
+    pub fn init(&self, device: &Device) -> DiscreteVae {
+        DiscreteVae {
+            encoder: GroupEncoder::new(self.encoder_hidden, self.encoder_dim, device),
+            dgcnn_logits: Dgcnn::new(self.encoder_dim, self.dgcnn_width, self.num_tokens, device),
+            codebook: Param::from_tensor(Tensor::random(
+                [self.num_tokens, self.token_dim],
+                Distribution::Normal(0.0, 1.0),
+                device,
+            )),
+            dgcnn_decode: Dgcnn::new(self.token_dim, self.dgcnn_width, self.decoder_dim, device),
+            decoder: FoldingDecoder::new(
+                self.decoder_dim,
+                self.decoder_mlp_hidden,
+                self.decoder_fold_hidden,
+                self.grouping.group_size,
+                device,
+            ),
+            dgcnn_k: self.dgcnn_k,
+            point_scale: self.point_scale,
+        }
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct DiscreteVae {
+    encoder: GroupEncoder,
+    dgcnn_logits: Dgcnn,
+    codebook: Param<Tensor<2>>,
+    dgcnn_decode: Dgcnn,
+    decoder: FoldingDecoder,
+    dgcnn_k: usize,
+    point_scale: f64,
+}
+
+/// The tokenizer's input: grouped clouds, with the centres' neighbour graph built on the host.
+#[derive(Debug, Clone)]
+pub struct GroupedClouds {
+    /// [batch · G, M, 3]: group points relative to their centres.
+    pub neighbourhoods: Tensor<3>,
+    /// [batch, G, 3].
+    pub centres: Tensor<3>,
+    /// [batch · G · k]: row indices of each centre's k nearest centres in the same cloud.
+    pub centre_knn: Tensor<1, Int>,
+}
+
+/// One forward pass.
+#[derive(Debug, Clone)]
+pub struct DvaeOutput {
+    /// [batch, G, num_tokens].
+    pub logits: Tensor<3>,
+    /// [batch · G, M/4, 3] and [batch · G, M, 3].
+    pub coarse: Tensor<3>,
+    pub fine: Tensor<3>,
+}
+
+/// The loss and its parts.
+#[derive(Debug, Clone)]
+pub struct DvaeLoss {
+    /// [1]: CD-L1(coarse) + CD-L1(fine) + w · KL.
+    pub total: Tensor<1>,
+    /// [1]: CD-L1 of the fine points, mean over groups.
+    pub cd_l1_fine: Tensor<1>,
+    /// [1]: KL(mean token distribution ‖ uniform).
+    pub kl: Tensor<1>,
+}
+
+impl DiscreteVae {
+    pub fn num_tokens(&self) -> usize {
+        self.codebook.dims()[0]
+    }
+
+    pub fn token_dim(&self) -> usize {
+        self.codebook.dims()[1]
+    }
+
+    /// [batch, G, num_tokens]: the token logits of every group.
+    pub fn logits(&self, input: &GroupedClouds) -> Tensor<3> {
+        let [batch, g, _] = input.centres.dims();
+        let f = self
+            .encoder
+            .forward(input.neighbourhoods.clone() * self.point_scale); // [batch·G, encoder_dim]
+        let dim = f.dims()[1];
+        self.dgcnn_logits.forward(
+            f.reshape([batch, g, dim]),
+            input.centre_knn.clone(),
+            self.dgcnn_k,
+        )
+    }
+
+    /// Encodes and reconstructs with Gumbel-softmax at `temperature`; `hard` makes the samples one-hot.
+    pub fn forward(&self, input: &GroupedClouds, temperature: f64, hard: bool) -> DvaeOutput {
+        let [batch, g, _] = input.centres.dims();
+        let logits = self.logits(input);
+        let n = logits.dims()[2];
+        let sample = gumbel_softmax(logits.clone(), temperature, hard); // [batch, G, N]
+        self.decode(input, logits, sample.reshape([batch * g, n]))
+    }
+
+    /// Reconstructs with hard tokens, the argmax of every group's logits: no noise, so the same input gives the
+    /// same output.
+    pub fn reconstruct(&self, input: &GroupedClouds) -> DvaeOutput {
+        let [batch, g, _] = input.centres.dims();
+        let logits = self.logits(input);
+        let n = logits.dims()[2];
+        let sample = one_hot_argmax(logits.clone().detach());
+        self.decode(input, logits, sample.reshape([batch * g, n]))
+    }
+
+    /// Codebook mixing by `sample` ([batch · G, N]), then the DGCNN and the folding decoder.
+    fn decode(&self, input: &GroupedClouds, logits: Tensor<3>, sample: Tensor<2>) -> DvaeOutput {
+        let [batch, g, _] = input.centres.dims();
+        let tokens = sample.matmul(self.codebook.val()); // [batch·G, token_dim]
+        let d = tokens.dims()[1];
+        let f = self.dgcnn_decode.forward(
+            tokens.reshape([batch, g, d]),
+            input.centre_knn.clone(),
+            self.dgcnn_k,
+        );
+        let dd = f.dims()[2];
+        let (coarse, fine) = self.decoder.forward(f.reshape([batch * g, dd]));
+        DvaeOutput {
+            logits,
+            coarse: coarse / self.point_scale,
+            fine: fine / self.point_scale,
+        }
+    }
+
+    /// Chamfer-L1(coarse) + Chamfer-L1(fine) + `kl_weight` · KL(q̄ ‖ uniform), q̄ the token distribution averaged
+    /// over a cloud's groups. (Point-BERT's `kl_div(log q̄, log u, log_target=True)` is the reverse direction,
+    /// KL(u ‖ q̄); both vanish exactly when q̄ is uniform.)
+    pub fn loss(&self, input: &GroupedClouds, output: &DvaeOutput, kl_weight: f64) -> DvaeLoss {
+        let coarse = chamfer_l1(output.coarse.clone(), input.neighbourhoods.clone()).mean();
+        let fine = chamfer_l1(output.fine.clone(), input.neighbourhoods.clone()).mean();
+        let [batch, _, n] = output.logits.dims();
+        let q_mean = softmax(output.logits.clone(), 2).mean_dim(1); // [batch, 1, N]
+        let log_q_mean = q_mean.clone().clamp_min(1e-20).log();
+        let kl = (q_mean * (log_q_mean + (n as f64).ln())).sum() / batch as f64;
+        DvaeLoss {
+            total: coarse + fine.clone() + kl.clone() * kl_weight,
+            cd_l1_fine: fine,
+            kl,
+        }
+    }
+
+    /// φ: for every group the codebook vector of its hard token (the argmax, no noise), and the tokens.
+    ///
+    /// # Shapes
+    /// returns ([batch, G, token_dim], [batch, G]).
+    pub fn encode(&self, input: &GroupedClouds) -> (Tensor<3>, Tensor<2, Int>) {
+        let logits = self.logits(input);
+        let [batch, g, _] = logits.dims();
+        let tokens = logits.argmax(2).reshape([batch * g]);
+        let phi = self.codebook.val().select(0, tokens.clone()); // [batch·G, token_dim]
+        (
+            phi.reshape([batch, g, self.token_dim()]),
+            tokens.reshape([batch, g]),
+        )
+    }
+}

@@ -1,0 +1,114 @@
+//! Chamfer part pooling (the paper's Appendix B, equation 3): group embeddings φ_j to part embeddings ψ_k.
+
+use burn::prelude::*;
+use burn::tensor::activation::softmax;
+
+use super::chamfer::pairwise_sq_distances;
+
+/// How many floats one chunk of the [G·M, parts, N] distance tensor may hold.
+const CHUNK_ELEMENTS: usize = 1 << 24;
+
+#[derive(Config, Debug)]
+pub struct PoolingConfig {
+    /// τ in softmax_j((1 / (CD_jk + ε)) / τ). The paper's form is τ = 1.
+    #[config(default = 1.0)]
+    pub temperature: f64,
+    /// ε keeps 1 / CD finite where a group lies exactly on a part.
+    #[config(default = 1e-6)]
+    pub epsilon: f64,
+}
+
+impl PoolingConfig {
+    pub fn init(&self) -> ChamferPooling {
+        ChamferPooling {
+            temperature: self.temperature,
+            epsilon: self.epsilon,
+        }
+    }
+}
+
+/// M_jk = softmax over groups j of 1 / (ChamferDist(group_j, part_k) + ε), and ψ_k = Σ_j M_jk φ_j.
+///
+/// ChamferDist is the Chamfer-L2 of [`super::chamfer::chamfer_l2`]: the mean squared distance from each point of one
+/// set to the other, summed over both directions. Because 1/CD is large (clouds live in the unit sphere), the
+/// softmax is nearly one-hot: each part takes the embedding of the group closest to it.
+#[derive(Debug, Clone)]
+pub struct ChamferPooling {
+    pub temperature: f64,
+    pub epsilon: f64,
+}
+
+impl ChamferPooling {
+    /// CD between every group and every part.
+    ///
+    /// # Shapes
+    /// `groups`: [G, M, 3] absolute group points; `cloud`: [N, 3]; `labels`: [N] in 0..num_parts;
+    /// returns [G, num_parts].
+    pub fn chamfer_matrix(
+        &self,
+        groups: Tensor<3>,
+        cloud: Tensor<2>,
+        labels: Tensor<1, Int>,
+        num_parts: usize,
+    ) -> Tensor<2> {
+        let [g, m, _] = groups.dims();
+        let [n, _] = cloud.dims();
+        let device = cloud.device();
+        let d = pairwise_sq_distances(groups.reshape([1, g * m, 3]), cloud.unsqueeze_dim(0))
+            .reshape([g * m, n]);
+        let member = labels.one_hot::<2>(num_parts).float(); // [N, K]
+        let counts = member.clone().sum_dim(0); // [1, K]
+
+        // Part → group: each part point's nearest point of group j, averaged over the part.
+        let part_to_group = d.clone().reshape([g, m, n]).min_dim(1).squeeze_dim::<2>(1); // [G, N]
+        let part_to_group = part_to_group.matmul(member.clone()) / counts.clamp_min(1.0); // [G, K]
+
+        // Group → part: each group point's nearest point of part k (others pushed out of reach), averaged over M.
+        let far = 1e12;
+        let outside = (member.ones_like() - member).swap_dims(0, 1) * far; // [K, N]
+        let chunk = (CHUNK_ELEMENTS / (g * m * n).max(1)).clamp(1, num_parts);
+        let mut columns = Vec::with_capacity(num_parts.div_ceil(chunk));
+        for start in (0..num_parts).step_by(chunk) {
+            let end = (start + chunk).min(num_parts);
+            let mask = outside
+                .clone()
+                .narrow(0, start, end - start)
+                .unsqueeze_dim::<3>(0); // [1, c, N]
+            let nearest = (d.clone().unsqueeze_dim::<3>(1) + mask)
+                .min_dim(2)
+                .squeeze_dim::<2>(2); // [G·M, c]
+            columns.push(
+                nearest
+                    .reshape([g, m, end - start])
+                    .mean_dim(1)
+                    .squeeze_dim::<2>(1),
+            ); // [G, c]
+        }
+        let group_to_part = Tensor::cat(columns, 1).to_device(&device); // [G, K]
+        group_to_part + part_to_group
+    }
+
+    /// The pooling weights M: [G, K], each column summing to 1 over groups.
+    pub fn weights(&self, chamfer: Tensor<2>) -> Tensor<2> {
+        softmax((chamfer + self.epsilon).recip() / self.temperature, 0)
+    }
+
+    /// ψ: [K, token_dim] from φ: [G, token_dim].
+    pub fn pool(&self, weights: Tensor<2>, phi: Tensor<2>) -> Tensor<2> {
+        weights.swap_dims(0, 1).matmul(phi)
+    }
+
+    /// The whole of equation 3 for one cloud; returns (M [G, K], ψ [K, token_dim]).
+    pub fn forward(
+        &self,
+        groups: Tensor<3>,
+        cloud: Tensor<2>,
+        labels: Tensor<1, Int>,
+        num_parts: usize,
+        phi: Tensor<2>,
+    ) -> (Tensor<2>, Tensor<2>) {
+        let weights = self.weights(self.chamfer_matrix(groups, cloud, labels, num_parts));
+        let psi = self.pool(weights.clone(), phi);
+        (weights, psi)
+    }
+}

@@ -1,0 +1,8 @@
+//! Training with Burn's Learner: the tokenizer's pretraining and its metrics.
+
+pub mod dvae;
+pub mod embeddings;
+pub mod metrics;
+pub mod renderer;
+pub mod run;
+pub mod tokens;

@@ -1,0 +1,286 @@
+//! The tokenizer's pieces: grouping, kNN, Chamfer distance, chamfer pooling, training and checkpoints.
+
+mod common;
+
+use std::collections::BTreeSet;
+
+use artigraph::cloud::{Grouping, GroupingConfig, knn};
+use artigraph::device::DeviceChoice;
+use artigraph::model::chamfer::{chamfer_l1, chamfer_l2};
+use artigraph::model::dvae::{DiscreteVae, DvaeConfig};
+use artigraph::model::pooling::PoolingConfig;
+use artigraph::train::dvae::load_tokenizer;
+use artigraph::train::embeddings::{absolute_groups, cloud_tensor, labels_tensor};
+use artigraph::train::tokens::{GroupedCloud, grouped_tensors};
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use rand::{RngExt, SeedableRng};
+
+fn cloud(n: usize, seed: u64) -> Vec<[f32; 3]> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            [
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ]
+        })
+        .collect()
+}
+
+fn tiny() -> DvaeConfig {
+    DvaeConfig::new()
+        .with_grouping(GroupingConfig::new().with_num_groups(8).with_group_size(8))
+        .with_encoder_hidden([16, 16, 32])
+        .with_encoder_dim(16)
+        .with_num_tokens(16)
+        .with_token_dim(8)
+        .with_dgcnn_width(8)
+        .with_decoder_dim(16)
+        .with_decoder_mlp_hidden(32)
+        .with_decoder_fold_hidden(16)
+        // These test clouds fill a cube of side 2 with groups of 8 points, ten times the spread of a real
+        // cloud's groups, so they need no rescaling.
+        .with_point_scale(1.0)
+}
+
+fn device() -> Device {
+    DeviceChoice::Ndarray.device()
+}
+
+#[test]
+fn grouping_picks_distinct_centres_and_a_seeded_first_one() {
+    let points = cloud(300, 1);
+    let config = GroupingConfig::new()
+        .with_num_groups(32)
+        .with_group_size(16);
+    let a = Grouping::new(&points, &config, 17);
+    assert_eq!(a.centres[0], points[17], "FPS starts where it is told");
+    assert_eq!(a, Grouping::new(&points, &config, 17));
+    let distinct: BTreeSet<[u32; 3]> = a.centres.iter().map(|c| c.map(f32::to_bits)).collect();
+    assert_eq!(distinct.len(), 32);
+    // Seeded starts differ between seeds but not between runs.
+    let g1 = GroupedCloud::new(points.clone(), vec![0; 300], &config, 4, 5);
+    let g2 = GroupedCloud::new(points.clone(), vec![0; 300], &config, 4, 5);
+    assert_eq!(g1.grouping.centres[0], g2.grouping.centres[0]);
+    // Each group holds its centre first, recentred to the origin.
+    assert!(g1.neighbourhoods[..3].iter().all(|&v| v == 0.0));
+}
+
+#[test]
+fn knn_matches_brute_force() {
+    let points = cloud(200, 2);
+    let queries = cloud(20, 3);
+    let got = knn(&queries, &points, 7);
+    for (q, query) in queries.iter().enumerate() {
+        let mut all: Vec<(f32, u32)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                (
+                    (0..3).map(|d| (p[d] - query[d]).powi(2)).sum::<f32>(),
+                    i as u32,
+                )
+            })
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let expected: Vec<u32> = all[..7].iter().map(|&(_, i)| i).collect();
+        assert_eq!(&got[q * 7..(q + 1) * 7], expected.as_slice());
+    }
+}
+
+fn tensor(points: &[[f32; 3]]) -> Tensor<3> {
+    let flat: Vec<f32> = points.iter().flatten().copied().collect();
+    Tensor::from_data(TensorData::new(flat, [1, points.len(), 3]), &device())
+}
+
+#[test]
+fn chamfer_is_symmetric_zero_on_identical_sets_and_positive_otherwise() {
+    let (a, b) = (cloud(50, 4), cloud(70, 5));
+    for f in [chamfer_l1, chamfer_l2] {
+        let ab = f(tensor(&a), tensor(&b)).into_scalar::<f32>();
+        let ba = f(tensor(&b), tensor(&a)).into_scalar::<f32>();
+        assert!((ab - ba).abs() < 1e-6 && ab > 0.0);
+        assert!(f(tensor(&a), tensor(&a)).into_scalar::<f32>().abs() < 1e-5);
+    }
+    // One point against a known pair: nearest distances 1 and (1, 3) → L1 = (1 + 2) / 2.
+    let l1 = chamfer_l1(
+        tensor(&[[0.0, 0.0, 0.0]]),
+        tensor(&[[1.0, 0.0, 0.0], [3.0, 0.0, 0.0]]),
+    )
+    .into_scalar::<f32>();
+    assert!((l1 - 1.5).abs() < 1e-5, "{l1}");
+}
+
+/// A labeled cloud in three well-separated blobs, with its groups.
+fn blobs(order: [u32; 3]) -> (Vec<[f32; 3]>, Vec<u32>, GroupedCloud) {
+    let mut points = Vec::new();
+    let mut labels = Vec::new();
+    // Three parts in the unit sphere, as a normalised cloud has them.
+    for (k, offset) in [[-0.6f32, 0.0, 0.0], [0.0, 0.6, 0.0], [0.6, 0.0, 0.0]]
+        .iter()
+        .enumerate()
+    {
+        for p in cloud(40, 10 + k as u64) {
+            points.push([
+                p[0] * 0.1 + offset[0],
+                p[1] * 0.1 + offset[1],
+                p[2] * 0.1 + offset[2],
+            ]);
+            labels.push(order[k]);
+        }
+    }
+    let config = GroupingConfig::new().with_num_groups(12).with_group_size(8);
+    let grouped = GroupedCloud::new(points.clone(), labels.clone(), &config, 4, 0);
+    (points, labels, grouped)
+}
+
+#[test]
+fn pooling_weights_sum_to_one_and_are_nearly_one_hot() {
+    let (points, labels, grouped) = blobs([0, 1, 2]);
+    let pooling = PoolingConfig::new().init();
+    let d = device();
+    let cd = pooling.chamfer_matrix(
+        absolute_groups(&grouped, &d),
+        cloud_tensor(&points, &d),
+        labels_tensor(&labels, &d),
+        3,
+    );
+    let weights = pooling.weights(cd.clone());
+    let sums: Vec<f32> = weights
+        .clone()
+        .sum_dim(0)
+        .into_data()
+        .try_to_vec_as()
+        .unwrap();
+    assert!(sums.iter().all(|s| (s - 1.0).abs() < 1e-5), "{sums:?}");
+    // 1 / CD is large, so each part's weight sits on its single closest group.
+    let max: Vec<f32> = weights
+        .clone()
+        .max_dim(0)
+        .into_data()
+        .try_to_vec_as()
+        .unwrap();
+    assert!(max.iter().all(|&m| m > 0.99), "{max:?}");
+    // A gentler temperature spreads the weights.
+    let soft = PoolingConfig::new()
+        .with_temperature(1e3)
+        .init()
+        .weights(cd);
+    let soft_max: Vec<f32> = soft.max_dim(0).into_data().try_to_vec_as().unwrap();
+    assert!(soft_max.iter().all(|&m| m < 0.99), "{soft_max:?}");
+}
+
+#[test]
+fn pooling_is_equivariant_to_relabelling() {
+    let d = device();
+    let phi = Tensor::<2>::random([12, 5], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+    let pooled = |order: [u32; 3]| {
+        let (points, labels, grouped) = blobs(order);
+        let (_, psi) = PoolingConfig::new().init().forward(
+            absolute_groups(&grouped, &d),
+            cloud_tensor(&points, &d),
+            labels_tensor(&labels, &d),
+            3,
+            phi.clone(),
+        );
+        psi.into_data().try_to_vec_as::<f32>().unwrap()
+    };
+    let a = pooled([0, 1, 2]);
+    let b = pooled([2, 0, 1]); // blob 0 is now label 2, blob 1 label 0, blob 2 label 1
+    let row = |v: &[f32], r: usize| v[r * 5..(r + 1) * 5].to_vec();
+    assert_eq!(row(&a, 0), row(&b, 2));
+    assert_eq!(row(&a, 1), row(&b, 0));
+    assert_eq!(row(&a, 2), row(&b, 1));
+}
+
+fn tiny_batch(config: &DvaeConfig, n: usize) -> Vec<GroupedCloud> {
+    (0..n)
+        .map(|i| {
+            GroupedCloud::new(
+                cloud(64, 20 + i as u64),
+                vec![0; 64],
+                &config.grouping,
+                config.dgcnn_k,
+                i as u64,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_few_optimiser_steps_lower_the_reconstruction_loss() {
+    let config = tiny();
+    let device = device().autodiff();
+    device.seed(7);
+    let items = tiny_batch(&config, 4);
+    let input = grouped_tensors(&items, &device);
+    let mut model: DiscreteVae = config.init(&device);
+    let mut optim = AdamConfig::new().init();
+    let recon = |model: &DiscreteVae| {
+        let out = model.reconstruct(&input);
+        model
+            .loss(&input, &out, 0.0)
+            .cd_l1_fine
+            .into_scalar::<f32>()
+    };
+    let before = recon(&model);
+    for _ in 0..40 {
+        let out = model.forward(&input, 1.0, false);
+        let loss = model.loss(&input, &out, 0.0).total;
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optim.step(3e-3, model, grads);
+    }
+    let after = recon(&model);
+    assert!(after < 0.8 * before, "Chamfer-L1 {before} -> {after}");
+}
+
+#[test]
+fn save_then_load_gives_bit_identical_encodings_and_a_wrong_config_is_refused() {
+    let config = tiny();
+    let d = device();
+    let model = config.init(&d);
+    let items = tiny_batch(&config, 3);
+    let input = grouped_tensors(&items, &d);
+    let (phi, tokens) = model.encode(&input);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tokenizer.bpk");
+    model.clone().save_file(&path).unwrap();
+    let loaded = load_tokenizer(&path, &config, &d).unwrap();
+    let (phi2, tokens2) = loaded.encode(&input);
+    assert_eq!(phi.into_data(), phi2.into_data());
+    assert_eq!(tokens.into_data(), tokens2.into_data());
+    let err = load_tokenizer(&path, &config.clone().with_token_dim(12), &d).unwrap_err();
+    assert!(err.to_string().contains("tokenizer.bpk"), "{err}");
+}
+
+#[test]
+fn pretraining_writes_its_run_folder_and_resumes_from_the_last_epoch() {
+    use artigraph::train::dvae::{TokenizerTrainingConfig, latest_checkpoint, pretrain_tokenizer};
+    use artigraph::train::tokens::GroupedDataset;
+    let model = tiny();
+    let train = GroupedDataset {
+        items: tiny_batch(&model, 8),
+    };
+    let valid = GroupedDataset {
+        items: tiny_batch(&model, 2),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let config = TokenizerTrainingConfig::new()
+        .with_model(model)
+        .with_num_epochs(1)
+        .with_batch_size(4);
+    let d = device();
+    let (_, report) = pretrain_tokenizer(dir.path(), &train, &valid, &config, &d, false).unwrap();
+    for file in ["config.json", "tokenizer.bpk", "metrics.json"] {
+        assert!(dir.path().join(file).exists(), "{file}");
+    }
+    assert_eq!(latest_checkpoint(dir.path()), Some(1));
+    assert!(report.cd_l1 > 0.0 && report.cd_l1_centroid > 0.0 && report.tokens_used >= 1);
+    // As if killed after epoch 1 of 2: resuming trains epoch 2 only.
+    let config = config.with_num_epochs(2);
+    pretrain_tokenizer(dir.path(), &train, &valid, &config, &d, true).unwrap();
+    assert_eq!(latest_checkpoint(dir.path()), Some(2));
+}
