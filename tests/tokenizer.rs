@@ -284,3 +284,74 @@ fn pretraining_writes_its_run_folder_and_resumes_from_the_last_epoch() {
     pretrain_tokenizer(dir.path(), &train, &valid, &config, &d, true).unwrap();
     assert_eq!(latest_checkpoint(dir.path()), Some(2));
 }
+
+#[test]
+fn the_embedding_cache_is_reused_and_invalidated_by_the_tokenizer_or_the_data() {
+    use artigraph::model::pooling::PoolingConfig;
+    use artigraph::train::embeddings::{PartEmbeddings, cache_key, data_fingerprint};
+    let dir = tempfile::tempdir().unwrap();
+    let data_root = dir.path().join("data");
+    artigraph::asset::synthetic::write_dataset(
+        &data_root,
+        &[artigraph::asset::synthetic::Category::Laptop],
+        2,
+        0,
+    )
+    .unwrap();
+    let data = artigraph::graph::DatasetConfig::new().with_root(data_root.display().to_string());
+    let tokenizer = dir.path().join("tokenizer.bpk");
+    std::fs::write(&tokenizer, b"weights v1").unwrap();
+    let pooling = PoolingConfig::new().init();
+    let key = cache_key(&tokenizer, &data, &pooling).unwrap();
+
+    let cache = PartEmbeddings {
+        key: key.clone(),
+        dim: 2,
+        node_ptr: vec![0, 2, 3],
+        data: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+    };
+    let path = dir.path().join("train.f32");
+    cache.save(&path).unwrap();
+    assert_eq!(
+        PartEmbeddings::load(&path, &key).unwrap(),
+        Some(cache.clone())
+    );
+    assert_eq!(cache.sample(1), &[5.0, 6.0]);
+
+    // Another tokenizer, another data config, or a changed data file: another key, so the cache is stale.
+    std::fs::write(&tokenizer, b"weights v2").unwrap();
+    let retrained = cache_key(&tokenizer, &data, &pooling).unwrap();
+    assert_ne!(retrained, key);
+    assert_eq!(PartEmbeddings::load(&path, &retrained).unwrap(), None);
+    let more_poses = cache_key(
+        &tokenizer,
+        &data.clone().with_poses_per_instance(11),
+        &pooling,
+    )
+    .unwrap();
+    assert_ne!(more_poses, retrained);
+    let before = data_fingerprint(&data_root).unwrap();
+    let semantics = artigraph::asset::object_dirs(&data_root).unwrap()[0].join("semantics.txt");
+    let text = std::fs::read_to_string(&semantics).unwrap();
+    std::fs::write(&semantics, format!("{text}\n")).unwrap();
+    assert_ne!(data_fingerprint(&data_root).unwrap(), before);
+}
+
+#[test]
+fn encoding_a_cloud_gives_centres_groups_and_codebook_vectors() {
+    use artigraph::train::embeddings::encode_cloud;
+    let config = tiny();
+    let d = device();
+    let model = config.init(&d);
+    let points = cloud(64, 9);
+    let encoded = encode_cloud(&model, &config, &points, 3, &d);
+    assert_eq!(encoded.centres.len(), 8);
+    assert_eq!(encoded.groups.len(), 8 * 8);
+    assert_eq!(encoded.phi.len(), 8 * 8);
+    assert!(encoded.tokens.iter().all(|&t| (0..16).contains(&t)));
+    assert_eq!(
+        encoded,
+        encode_cloud(&model, &config, &points, 3, &d),
+        "frozen encoding is deterministic"
+    );
+}

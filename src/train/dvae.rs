@@ -31,7 +31,7 @@ pub struct TokenizerTrainingConfig {
     pub num_epochs: usize,
     #[config(default = 8)]
     pub batch_size: usize,
-    #[config(default = 1e-3)]
+    #[config(default = 2e-3)]
     pub learning_rate: f64,
     /// Gumbel temperature, cosine from the first to the second over training (Point-BERT: 1 → 0.0625).
     #[config(default = "(1.0, 0.0625)")]

@@ -181,9 +181,59 @@ pub fn cached_part_embeddings(
     {
         return Ok(cached);
     }
+    let start = std::time::Instant::now();
     let embeddings = encode_parts(tokenizer, pooling, grouped, 16, device, key);
+    let secs = start.elapsed().as_secs_f64();
+    println!(
+        "{}: encoded and pooled {} clouds in {secs:.1} s ({:.1} clouds/s)",
+        path.display(),
+        grouped.len(),
+        grouped.len() as f64 / secs.max(1e-9)
+    );
     embeddings.save(path)?;
     Ok(embeddings)
+}
+
+/// One cloud through the frozen tokenizer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EncodedCloud {
+    /// [G, 3].
+    pub centres: Vec<[f32; 3]>,
+    /// [G, M, 3]: each group's points in cloud coordinates, flattened by group.
+    pub groups: Vec<[f32; 3]>,
+    /// [G, token_dim]: φ, the codebook vector of each group's hard token.
+    pub phi: Vec<f32>,
+    /// [G]: the hard tokens.
+    pub tokens: Vec<i64>,
+}
+
+/// `encode(cloud) -> (group centres, group points, φ)`: groups `points` (FPS start from `seed`) and encodes them.
+pub fn encode_cloud(
+    tokenizer: &DiscreteVae,
+    config: &crate::model::dvae::DvaeConfig,
+    points: &[[f32; 3]],
+    seed: u64,
+    device: &Device,
+) -> EncodedCloud {
+    let cloud = GroupedCloud::new(
+        points.to_vec(),
+        vec![0; points.len()],
+        &config.grouping,
+        config.dgcnn_k,
+        seed,
+    );
+    let (phi, tokens) = tokenizer.encode(&grouped_tensors(std::slice::from_ref(&cloud), device));
+    EncodedCloud {
+        centres: cloud.grouping.centres.clone(),
+        groups: cloud
+            .grouping
+            .members
+            .iter()
+            .map(|&i| points[i as usize])
+            .collect(),
+        phi: phi.into_data().try_to_vec_as().unwrap_or_default(),
+        tokens: tokens.into_data().try_to_vec_as().unwrap_or_default(),
+    }
 }
 
 /// [G, M, 3]: each group's points in cloud coordinates.
