@@ -166,14 +166,15 @@ pub fn encode_parts(
     }
 }
 
-/// The cached ψ of `dataset` at `path`, or freshly encoded and cached when the cache is absent or stale.
+/// The cached ψ of `dataset` at `path`, or freshly encoded and cached when the cache is absent or stale. The
+/// clouds are grouped only when they have to be encoded.
 pub fn cached_part_embeddings(
     path: &Path,
     key: String,
     tokenizer: &DiscreteVae,
     pooling: &ChamferPooling,
-    grouped: &[GroupedCloud],
     dataset: &GraphDataset,
+    group: impl FnOnce(&GraphDataset) -> Vec<GroupedCloud>,
     device: &Device,
 ) -> crate::Result<PartEmbeddings> {
     if let Some(cached) = PartEmbeddings::load(path, &key)?
@@ -181,8 +182,9 @@ pub fn cached_part_embeddings(
     {
         return Ok(cached);
     }
+    let grouped = group(dataset);
     let start = std::time::Instant::now();
-    let embeddings = encode_parts(tokenizer, pooling, grouped, 16, device, key);
+    let embeddings = encode_parts(tokenizer, pooling, &grouped, 16, device, key);
     let secs = start.elapsed().as_secs_f64();
     println!(
         "{}: encoded and pooled {} clouds in {secs:.1} s ({:.1} clouds/s)",

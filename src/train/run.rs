@@ -157,16 +157,9 @@ pub fn ensure_part_embeddings(
     )?;
     let model = &config.tokenizer.model;
     let encode = |name: &str, data: &GraphDataset| {
-        let grouped = group_dataset(data, model, config.tokenizer.seed);
-        cached_part_embeddings(
-            &dir.join(format!("{name}.f32")),
-            key.clone(),
-            tokenizer,
-            &pooling,
-            &grouped.items,
-            data,
-            device,
-        )
+        let group = |d: &GraphDataset| group_dataset(d, model, config.tokenizer.seed).items;
+        let path = dir.join(format!("{name}.f32"));
+        cached_part_embeddings(&path, key.clone(), tokenizer, &pooling, data, group, device)
     };
     let train = encode("train", &splits.train)?;
     let valid = encode("valid", &splits.valid)?;
