@@ -2,4 +2,7 @@
 
 pub mod chamfer;
 pub mod dvae;
+pub mod edge_update;
+pub mod gine;
+pub mod loss;
 pub mod pooling;

@@ -1,0 +1,105 @@
+//! GINEConv (Hu et al., 2020), the message-passing layer the paper runs through PyG:
+//!
+//! x_i' = h((1 + ε) · x_i + Σ_{j → i} ReLU(x_j + W_e · e_ji)), with h = Linear-BN-ReLU-Linear.
+//!
+//! Message, aggregate and update are separate methods, as in PyG's `gine_conv.py`.
+
+use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
+use burn::prelude::*;
+use burn::tensor::IndexingUpdateOp;
+use burn::tensor::activation::relu;
+
+#[derive(Config, Debug)]
+pub struct GineConvConfig {
+    pub input: usize,
+    pub output: usize,
+    /// Dimension of the edge features e.
+    #[config(default = 5)]
+    pub edge_dim: usize,
+    /// ε's starting value; learned when `train_eps`.
+    #[config(default = 0.0)]
+    pub eps: f64,
+    #[config(default = true)]
+    pub train_eps: bool,
+}
+
+impl GineConvConfig {
+    pub fn init(&self, device: &Device) -> GineConv {
+        let eps = Tensor::<1>::from_floats([self.eps as f32], device);
+        GineConv {
+            edge_lin: LinearConfig::new(self.edge_dim, self.input).init(device),
+            nn_first: LinearConfig::new(self.input, self.output).init(device),
+            nn_bn: BatchNormConfig::new(self.output).init(device),
+            nn_second: LinearConfig::new(self.output, self.output).init(device),
+            eps: burn::module::Param::from_tensor(eps).set_require_grad(self.train_eps),
+        }
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct GineConv {
+    /// W_e: edge features to the node dimension.
+    edge_lin: Linear,
+    nn_first: Linear,
+    nn_bn: BatchNorm,
+    nn_second: Linear,
+    eps: burn::module::Param<Tensor<1>>,
+}
+
+impl GineConv {
+    /// ReLU(x_j + W_e · e_ji) for every edge (j, i).
+    ///
+    /// # Shapes
+    /// `x_source`: [num_edges, input]; `edge_attr`: [num_edges, edge_dim]; returns [num_edges, input].
+    pub fn message(&self, x_source: Tensor<2>, edge_attr: Tensor<2>) -> Tensor<2> {
+        relu(x_source + self.edge_lin.forward(edge_attr))
+    }
+
+    /// Sum of the messages arriving at each node (a scatter-add over targets).
+    ///
+    /// # Shapes
+    /// `messages`: [num_edges, input]; `targets`: [num_edges]; returns [num_nodes, input].
+    pub fn aggregate(
+        &self,
+        messages: Tensor<2>,
+        targets: Tensor<1, Int>,
+        num_nodes: usize,
+    ) -> Tensor<2> {
+        let [_, d] = messages.dims();
+        Tensor::zeros([num_nodes, d], &messages.device()).select_assign(
+            0,
+            targets,
+            messages,
+            IndexingUpdateOp::Add,
+        )
+    }
+
+    /// h((1 + ε) · x_i + aggregated_i).
+    ///
+    /// # Shapes
+    /// `x`, `aggregated`: [num_nodes, input]; returns [num_nodes, output].
+    pub fn update(&self, x: Tensor<2>, aggregated: Tensor<2>) -> Tensor<2> {
+        let one_plus_eps = self.eps.val().add_scalar(1.0).unsqueeze_dim::<2>(0); // [1, 1]
+        let h = x * one_plus_eps + aggregated;
+        self.nn_second
+            .forward(relu(self.nn_bn.forward(self.nn_first.forward(h))))
+    }
+
+    /// # Shapes
+    /// `x`: [num_nodes, input]; `edge_index`: [2, num_edges] of (source j, target i); `edge_attr`:
+    /// [num_edges, edge_dim]; returns [num_nodes, output].
+    pub fn forward(
+        &self,
+        x: Tensor<2>,
+        edge_index: Tensor<2, Int>,
+        edge_attr: Tensor<2>,
+    ) -> Tensor<2> {
+        let [num_nodes, _] = x.dims();
+        let [_, num_edges] = edge_index.dims();
+        let sources = edge_index.clone().narrow(0, 0, 1).reshape([num_edges]);
+        let targets = edge_index.narrow(0, 1, 1).reshape([num_edges]);
+        let messages = self.message(x.clone().select(0, sources), edge_attr);
+        let aggregated = self.aggregate(messages, targets, num_nodes);
+        self.update(x, aggregated)
+    }
+}

@@ -1,0 +1,159 @@
+//! GINEConv, the edge update network and the four-term loss on tiny hand-made tensors.
+
+use artigraph::device::DeviceChoice;
+use artigraph::model::edge_update::EdgeUpdateConfig;
+use artigraph::model::gine::GineConvConfig;
+use artigraph::model::loss::{LossTargets, LossWeights, decomposition_loss};
+use burn::prelude::*;
+
+fn device() -> Device {
+    DeviceChoice::Ndarray.device()
+}
+
+fn t1(v: &[f32]) -> Tensor<1> {
+    Tensor::from_data(TensorData::new(v.to_vec(), [v.len()]), &device())
+}
+
+fn t2(v: &[f32], cols: usize) -> Tensor<2> {
+    Tensor::from_data(
+        TensorData::new(v.to_vec(), [v.len() / cols, cols]),
+        &device(),
+    )
+}
+
+fn ints(v: &[i64]) -> Tensor<1, Int> {
+    Tensor::from_data(TensorData::new(v.to_vec(), [v.len()]), &device())
+}
+
+fn scalar(t: Tensor<1>) -> f32 {
+    t.into_scalar::<f32>()
+}
+
+/// Two nodes, two candidate pairs: pair 0 is a revolute joint with a finite range, pair 1 is unconnected.
+fn targets() -> LossTargets {
+    LossTargets {
+        lang: t2(&[0.0, 0.0, 0.0, 0.0], 2),
+        conf: t1(&[1.0, 0.0]),
+        joint_type: ints(&[1, 0]),
+        type_mask: t1(&[1.0, 0.0]),
+        state: t1(&[0.5, 0.0]),
+        state_mask: t1(&[1.0, 0.0]),
+    }
+}
+
+fn chi(masked_row: [f32; 5]) -> Tensor<2> {
+    let mut v = vec![0.0, 0.0, 0.0, 0.2, 0.7];
+    v.extend(masked_row);
+    t2(&v, 5)
+}
+
+#[test]
+fn each_loss_term_matches_a_hand_computed_value() {
+    let lang = t2(&[0.0, 0.0, 3.0, 4.0], 2);
+    let loss = decomposition_loss(
+        lang,
+        chi([3f32.ln(), 0.0, 0.0, 0.0, 0.0]),
+        &targets(),
+        &LossWeights::new(),
+    );
+    // L_lang: distances 0 and 5, mean 2.5.
+    assert!((scalar(loss.lang.clone()) - 2.5).abs() < 1e-5);
+    // L_conf: −log σ(0) = ln 2 and −log(1 − σ(ln 3)) = ln 4, mean ln 2 · 1.5.
+    let conf = (2f32.ln() + 4f32.ln()) / 2.0;
+    assert!((scalar(loss.conf.clone()) - conf).abs() < 1e-5);
+    // L_type: pair 0 only, uniform logits against class 1: ln 2.
+    assert!((scalar(loss.joint_type.clone()) - 2f32.ln()).abs() < 1e-5);
+    // L_state: pair 0 only, the revolute state 0.7 against 0.5: 0.04.
+    assert!((scalar(loss.state.clone()) - 0.04).abs() < 1e-5);
+    let total = 2.5 + conf + 2f32.ln() + 0.04;
+    assert!((scalar(loss.total) - total).abs() < 1e-4);
+}
+
+#[test]
+fn masked_pairs_contribute_nothing_and_empty_masks_give_zero() {
+    let lang = t2(&[0.0, 0.0, 3.0, 4.0], 2);
+    let a = decomposition_loss(
+        lang.clone(),
+        chi([0.0, 0.0, 0.0, 0.0, 0.0]),
+        &targets(),
+        &LossWeights::new(),
+    );
+    let b = decomposition_loss(
+        lang.clone(),
+        chi([0.0, 9.0, -9.0, 0.9, 0.1]),
+        &targets(),
+        &LossWeights::new(),
+    );
+    assert_eq!(scalar(a.joint_type), scalar(b.joint_type));
+    assert_eq!(scalar(a.state), scalar(b.state));
+
+    let mut none = targets();
+    none.type_mask = t1(&[0.0, 0.0]);
+    none.state_mask = t1(&[0.0, 0.0]);
+    let c = decomposition_loss(lang, chi([0.0; 5]), &none, &LossWeights::new());
+    assert_eq!(scalar(c.joint_type), 0.0);
+    assert_eq!(scalar(c.state), 0.0);
+    assert!(scalar(c.total).is_finite());
+}
+
+#[test]
+fn the_weights_scale_their_terms() {
+    let lang = t2(&[0.0, 0.0, 3.0, 4.0], 2);
+    let weights = LossWeights::new()
+        .with_lang(0.0)
+        .with_conf(0.0)
+        .with_joint_type(0.0)
+        .with_state(2.0);
+    let loss = decomposition_loss(lang, chi([0.0; 5]), &targets(), &weights);
+    assert!((scalar(loss.total) - 0.08).abs() < 1e-5);
+}
+
+#[test]
+fn gine_aggregates_messages_by_target() {
+    let conv = GineConvConfig::new(2, 3).init(&device());
+    // Edges 0→2, 1→2, 2→0: node 2 receives two messages, node 0 one, node 1 none.
+    let messages = t2(&[1.0, 2.0, 10.0, 20.0, 5.0, 5.0], 2);
+    let summed = conv.aggregate(messages, ints(&[2, 2, 0]), 3);
+    let v: Vec<f32> = summed.into_data().try_to_vec_as().unwrap();
+    assert_eq!(v, vec![5.0, 5.0, 0.0, 0.0, 11.0, 22.0]);
+}
+
+#[test]
+fn message_passing_and_edge_update_are_equivariant_to_node_order() {
+    let d = device();
+    let conv = GineConvConfig::new(4, 6).init(&d);
+    let edges = EdgeUpdateConfig::new(6).with_hidden(8).init(&d);
+    let x: Vec<f32> = (0..12).map(|v| (v as f32 * 0.37).sin()).collect();
+    // All ordered pairs of 3 nodes.
+    let pairs: Vec<[i64; 2]> = vec![[0, 1], [0, 2], [1, 0], [1, 2], [2, 0], [2, 1]];
+    let run = |perm: [usize; 3]| {
+        // Node n of the original graph is node perm[n] of the relabelled one.
+        let mut xp = vec![0.0; 12];
+        for n in 0..3 {
+            xp[perm[n] * 4..perm[n] * 4 + 4].copy_from_slice(&x[n * 4..n * 4 + 4]);
+        }
+        let src: Vec<i64> = pairs.iter().map(|p| perm[p[0] as usize] as i64).collect();
+        let dst: Vec<i64> = pairs.iter().map(|p| perm[p[1] as usize] as i64).collect();
+        let edge_index = Tensor::<1, Int>::cat(vec![ints(&src), ints(&dst)], 0).reshape([2, 6]);
+        let attr = Tensor::<2>::zeros([6, 5], &d);
+        let h = conv.forward(t2(&xp, 4), edge_index.clone(), attr.clone());
+        let chi = edges.forward(h.clone(), edge_index, attr);
+        let h: Vec<f32> = h.into_data().try_to_vec_as().unwrap();
+        let chi: Vec<f32> = chi.into_data().try_to_vec_as().unwrap();
+        // Read back in the original node order; edges keep their order in `pairs`.
+        let h_orig: Vec<f32> = (0..3)
+            .flat_map(|n| h[perm[n] * 6..perm[n] * 6 + 6].to_vec())
+            .collect();
+        (h_orig, chi)
+    };
+    let (h0, chi0) = run([0, 1, 2]);
+    let (h1, chi1) = run([2, 0, 1]);
+    for (a, b) in h0.iter().zip(&h1).chain(chi0.iter().zip(&chi1)) {
+        assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+    }
+    // States come out in [0, 1].
+    assert!(
+        chi0.chunks(5)
+            .all(|c| (0.0..=1.0).contains(&c[3]) && (0.0..=1.0).contains(&c[4]))
+    );
+}
