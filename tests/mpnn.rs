@@ -157,3 +157,53 @@ fn message_passing_and_edge_update_are_equivariant_to_node_order() {
             .all(|c| (0.0..=1.0).contains(&c[3]) && (0.0..=1.0).contains(&c[4]))
     );
 }
+
+#[test]
+fn a_tiny_decomposer_overfits_two_graphs() {
+    use artigraph::model::mpnn::MpnnConfig;
+    use burn::optim::{AdamConfig, GradientsParams};
+    let d = device().autodiff();
+    d.seed(3);
+    // Two graphs of 3 and 2 nodes, every ordered pair a candidate: 6 + 2 edges.
+    let psi = Tensor::<2>::random([5, 8], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+    let src: Vec<i64> = vec![0, 0, 1, 1, 2, 2, 3, 4];
+    let dst: Vec<i64> = vec![1, 2, 0, 2, 0, 1, 4, 3];
+    let edge_index = Tensor::<1, Int>::cat(
+        vec![
+            Tensor::from_data(TensorData::new(src, [8]), &d),
+            Tensor::from_data(TensorData::new(dst, [8]), &d),
+        ],
+        0,
+    )
+    .reshape([2, 8]);
+    let f1 = |v: Vec<f32>| Tensor::<1>::from_data(TensorData::new(v, [8]), &d);
+    let targets = LossTargets {
+        lang: Tensor::random([5, 4], burn::tensor::Distribution::Normal(0.0, 0.5), &d),
+        // 0 → 1 prismatic at 0.3, 0 → 2 revolute at 0.8, 3 → 4 revolute at 0.1.
+        conf: f1(vec![1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+        joint_type: Tensor::from_data(TensorData::new(vec![0i64, 1, 0, 0, 0, 0, 1, 0], [8]), &d),
+        type_mask: f1(vec![1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+        state: f1(vec![0.3, 0.8, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0]),
+        state_mask: f1(vec![1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+    };
+    let mut model = MpnnConfig::new()
+        .with_input_dim(8)
+        .with_hidden(16)
+        .with_lang_dim(4)
+        .with_edge_hidden(16)
+        .init(&d);
+    let mut optim = AdamConfig::new().init();
+    let weights = LossWeights::new();
+    let loss_of = |m: &artigraph::model::mpnn::Mpnn| {
+        let out = m.forward(psi.clone(), edge_index.clone());
+        decomposition_loss(out.lang, out.chi, &targets, &weights)
+    };
+    let first = loss_of(&model).total.into_scalar::<f32>();
+    for _ in 0..150 {
+        let loss = loss_of(&model).total;
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optim.step(1e-2, model, grads);
+    }
+    let last = loss_of(&model).total.into_scalar::<f32>();
+    assert!(last < 0.25 * first && last < 0.5, "loss {first} -> {last}");
+}

@@ -5,4 +5,5 @@ pub mod dvae;
 pub mod edge_update;
 pub mod gine;
 pub mod loss;
+pub mod mpnn;
 pub mod pooling;
