@@ -10,6 +10,7 @@ pub mod atomic;
 pub mod cloud;
 pub mod device;
 pub mod error;
+pub mod eval;
 pub mod graph;
 pub mod model;
 pub mod progress;

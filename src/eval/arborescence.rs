@@ -1,0 +1,242 @@
+//! Decoding joints from pairwise confidences as a maximum spanning arborescence (Chu–Liu/Edmonds): the
+//! best-scoring set of parent → child edges in which every part but one root has exactly one parent and there is
+//! no cycle, so the answer is always a valid kinematic tree.
+
+/// The parent of every node (`None` for the root) in the maximum spanning arborescence of `scores`, where
+/// `scores[i * n + j]` is the score of the edge i → j (i the parent). Every node is tried as the root and the best
+/// tree kept, so the root is decoded too. Non-finite scores are treated as impossible edges.
+///
+/// # Shapes
+/// `scores`: [n, n] row-major (the diagonal is ignored); returns [n].
+pub fn max_spanning_arborescence(n: usize, scores: &[f32]) -> Vec<Option<usize>> {
+    assert_eq!(scores.len(), n * n, "scores must be n × n");
+    if n <= 1 {
+        return vec![None; n];
+    }
+    let mut best: Option<(f64, Vec<Option<usize>>)> = None;
+    for root in 0..n {
+        if let Some(parents) = arborescence_from(n, scores, root) {
+            let total: f64 = parents
+                .iter()
+                .enumerate()
+                .filter_map(|(j, p)| p.map(|i| scores[i * n + j] as f64))
+                .sum();
+            if best.as_ref().is_none_or(|(b, _)| total > *b) {
+                best = Some((total, parents));
+            }
+        }
+    }
+    best.map(|(_, p)| p).unwrap_or_else(|| vec![None; n])
+}
+
+/// Edmonds' algorithm for a fixed `root`: pick each node's best incoming edge, contract any cycle into one node
+/// with adjusted scores, recurse, then expand. `None` when some node cannot be reached.
+fn arborescence_from(n: usize, scores: &[f32], root: usize) -> Option<Vec<Option<usize>>> {
+    let edges: Vec<(usize, usize, f64)> = (0..n)
+        .flat_map(|i| (0..n).map(move |j| (i, j)))
+        .filter(|&(i, j)| i != j && j != root && scores[i * n + j].is_finite())
+        .map(|(i, j)| (i, j, scores[i * n + j] as f64))
+        .collect();
+    let chosen = edmonds(n, root, &edges)?;
+    let mut parents = vec![None; n];
+    for e in chosen {
+        let (i, j, _) = edges[e];
+        parents[j] = Some(i);
+    }
+    Some(parents)
+}
+
+/// Returns the indices into `edges` of the arborescence rooted at `root` over nodes 0..n.
+fn edmonds(n: usize, root: usize, edges: &[(usize, usize, f64)]) -> Option<Vec<usize>> {
+    // Best incoming edge of every non-root node.
+    let mut best_in: Vec<Option<usize>> = vec![None; n];
+    for (e, &(_, v, w)) in edges.iter().enumerate() {
+        if v != root && best_in[v].is_none_or(|b| w > edges[b].2) {
+            best_in[v] = Some(e);
+        }
+    }
+    if (0..n).any(|v| v != root && best_in[v].is_none()) {
+        return None;
+    }
+    // Find a cycle among the chosen edges.
+    let mut cycle_id = vec![usize::MAX; n];
+    let mut visited = vec![usize::MAX; n];
+    let mut cycles = 0;
+    for start in 0..n {
+        let mut v = start;
+        while v != root && visited[v] == usize::MAX && cycle_id[v] == usize::MAX {
+            visited[v] = start;
+            v = edges[best_in[v].unwrap_or(0)].0;
+        }
+        if v != root && visited[v] == start && cycle_id[v] == usize::MAX {
+            // v lies on a new cycle: mark it.
+            let mut u = v;
+            loop {
+                cycle_id[u] = cycles;
+                u = edges[best_in[u].unwrap_or(0)].0;
+                if u == v {
+                    break;
+                }
+            }
+            cycles += 1;
+        }
+    }
+    if cycles == 0 {
+        return Some(
+            (0..n)
+                .filter(|&v| v != root)
+                .filter_map(|v| best_in[v])
+                .collect(),
+        );
+    }
+    // Contract every cycle into one node; other nodes keep their own.
+    let mut component = vec![usize::MAX; n];
+    let mut next = cycles;
+    for v in 0..n {
+        component[v] = if cycle_id[v] != usize::MAX {
+            cycle_id[v]
+        } else {
+            next += 1;
+            next - 1
+        };
+    }
+    let mut contracted = Vec::new();
+    let mut origin = Vec::new();
+    for (e, &(u, v, w)) in edges.iter().enumerate() {
+        let (cu, cv) = (component[u], component[v]);
+        if cu == cv {
+            continue;
+        }
+        // An edge into a cycle trades the cycle edge it replaces.
+        let w = if cycle_id[v] != usize::MAX {
+            w - edges[best_in[v].unwrap_or(0)].2
+        } else {
+            w
+        };
+        contracted.push((cu, cv, w));
+        origin.push(e);
+    }
+    let chosen = edmonds(next, component[root], &contracted)?;
+    // Expand: the chosen edges, plus every cycle edge except the one into the node where the cycle was entered.
+    let mut result: Vec<usize> = chosen.iter().map(|&c| origin[c]).collect();
+    let entered: Vec<usize> = result.iter().map(|&e| edges[e].1).collect();
+    for v in 0..n {
+        if cycle_id[v] != usize::MAX && !entered.contains(&v) {
+            result.push(best_in[v].unwrap_or(0));
+        }
+    }
+    Some(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute_force(n: usize, scores: &[f32]) -> f64 {
+        // Every assignment of a parent (or none) to every node; keep the valid single-root trees.
+        let mut best = f64::NEG_INFINITY;
+        let total = (n + 1).pow(n as u32);
+        for code in 0..total {
+            let mut c = code;
+            let parents: Vec<Option<usize>> = (0..n)
+                .map(|_| {
+                    let p = c % (n + 1);
+                    c /= n + 1;
+                    (p < n).then_some(p)
+                })
+                .collect();
+            if parents.iter().filter(|p| p.is_none()).count() != 1 {
+                continue;
+            }
+            if parents.iter().enumerate().any(|(j, p)| *p == Some(j)) {
+                continue;
+            }
+            let acyclic = (0..n).all(|start| {
+                let mut v = start;
+                for _ in 0..=n {
+                    match parents[v] {
+                        None => return true,
+                        Some(p) => v = p,
+                    }
+                }
+                false
+            });
+            if acyclic {
+                let s: f64 = parents
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(j, p)| p.map(|i| scores[i * n + j] as f64))
+                    .sum();
+                best = best.max(s);
+            }
+        }
+        best
+    }
+
+    fn score(n: usize, scores: &[f32], parents: &[Option<usize>]) -> f64 {
+        parents
+            .iter()
+            .enumerate()
+            .filter_map(|(j, p)| p.map(|i| scores[i * n + j] as f64))
+            .sum()
+    }
+
+    #[test]
+    fn a_chain_and_a_star_are_recovered() {
+        // 0 → 1 → 2 scores high, everything else low.
+        let mut s = vec![0.1f32; 9];
+        s[1] = 0.9; // 0 → 1
+        s[5] = 0.9; // 1 → 2
+        assert_eq!(
+            max_spanning_arborescence(3, &s),
+            vec![None, Some(0), Some(1)]
+        );
+        // A body (node 2) holding three parts.
+        let n = 4;
+        let mut s = vec![0.05f32; n * n];
+        for j in [0, 1, 3] {
+            s[2 * n + j] = 0.95;
+        }
+        assert_eq!(
+            max_spanning_arborescence(n, &s),
+            vec![Some(2), Some(2), None, Some(2)]
+        );
+    }
+
+    #[test]
+    fn a_tempting_cycle_is_broken() {
+        // 1 ↔ 2 both score 0.9, which greedy parent picking would turn into a cycle.
+        let n = 3;
+        let edge = |i: usize, j: usize| i * n + j;
+        let mut s = vec![0.0f32; n * n];
+        s[edge(1, 2)] = 0.9;
+        s[edge(2, 1)] = 0.9;
+        s[edge(0, 1)] = 0.5;
+        s[edge(0, 2)] = 0.2;
+        let parents = max_spanning_arborescence(n, &s);
+        assert_eq!(parents, vec![None, Some(0), Some(1)]);
+    }
+
+    #[test]
+    fn it_matches_brute_force_on_random_graphs() {
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as f32 / (1u64 << 31) as f32
+        };
+        for n in 2..=5 {
+            for _ in 0..40 {
+                let s: Vec<f32> = (0..n * n).map(|_| next()).collect();
+                let parents = max_spanning_arborescence(n, &s);
+                assert_eq!(parents.iter().filter(|p| p.is_none()).count(), 1);
+                let got = score(n, &s, &parents);
+                assert!(
+                    (got - brute_force(n, &s)).abs() < 1e-6,
+                    "n = {n}: {got} vs brute force"
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,3 @@
+//! Evaluation: decoding predictions into kinematic trees.
+
+pub mod arborescence;
