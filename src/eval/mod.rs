@@ -1,3 +1,4 @@
 //! Evaluation: decoding predictions into kinematic trees.
 
 pub mod arborescence;
+pub mod metrics;

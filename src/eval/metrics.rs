@@ -1,0 +1,162 @@
+//! The paper's metrics, defined once: lang acc, conf acc, type acc, rev err (degrees), pris err (cm), plus
+//! edge_f1 and tree_acc on the joints decoded as a maximum spanning arborescence.
+
+use super::arborescence::max_spanning_arborescence;
+use crate::graph::{GraphSample, JointType, NameTable, pair_index};
+
+/// The model's answer for one object, on the host, in the sample's node and pair order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectPrediction {
+    /// [num_nodes, name_dim]: predicted name embeddings.
+    pub lang: Vec<f32>,
+    /// [num_edges]: confidence logits.
+    pub conf_logit: Vec<f32>,
+    /// [num_edges]: (prismatic, revolute) logits.
+    pub type_logits: Vec<[f32; 2]>,
+    /// [num_edges]: (prismatic, revolute) states in [0, 1].
+    pub states: Vec<[f32; 2]>,
+}
+
+/// Counts over many objects; [`summary`](Self::summary) turns them into the reported figures.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MetricsAccumulator {
+    lang: (usize, usize),
+    conf: (usize, usize),
+    joint_type: (usize, usize),
+    rev_err_deg: (f64, usize),
+    pris_err_cm: (f64, usize),
+    /// True positives, false positives, false negatives of decoded joints.
+    edges: (usize, usize, usize),
+    trees: (usize, usize),
+}
+
+/// The figures of the paper's Table 1, plus edge F1 and exact-tree accuracy.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DecompositionMetrics {
+    pub lang_acc: f64,
+    pub conf_acc: f64,
+    pub type_acc: f64,
+    pub rev_err_deg: f64,
+    pub pris_err_cm: f64,
+    pub edge_f1: f64,
+    pub tree_acc: f64,
+}
+
+fn sigmoid(z: f32) -> f32 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+fn cosine(a: &[f32], b: &[f32]) -> f32 {
+    let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+    let na: f32 = a.iter().map(|x| x * x).sum::<f32>().sqrt();
+    let nb: f32 = b.iter().map(|x| x * x).sum::<f32>().sqrt();
+    dot / (na * nb).max(1e-12)
+}
+
+fn ratio((hit, total): (usize, usize)) -> f64 {
+    if total == 0 {
+        f64::NAN
+    } else {
+        hit as f64 / total as f64
+    }
+}
+
+fn mean((sum, n): (f64, usize)) -> f64 {
+    if n == 0 { f64::NAN } else { sum / n as f64 }
+}
+
+impl MetricsAccumulator {
+    /// Adds one object: `sample` holds the truth, `prediction` the model's answer.
+    pub fn add(&mut self, sample: &GraphSample, prediction: &ObjectPrediction, table: &NameTable) {
+        let n = sample.num_nodes;
+        let dim = table.dim();
+        // lang acc: the nearest (cosine) of the object's own part names must be the part's name.
+        let mut candidates = sample.node_name_index.clone();
+        candidates.sort_unstable();
+        candidates.dedup();
+        for (k, &truth) in sample.node_name_index.iter().enumerate() {
+            let x = &prediction.lang[k * dim..(k + 1) * dim];
+            let nearest = candidates.iter().copied().max_by(|&a, &b| {
+                cosine(x, table.embedding(a)).total_cmp(&cosine(x, table.embedding(b)))
+            });
+            self.lang.0 += usize::from(nearest == Some(truth));
+            self.lang.1 += 1;
+        }
+        // conf acc over every ordered pair of real parts, at 0.5.
+        for (e, target) in sample.edges.iter().enumerate() {
+            let predicted = sigmoid(prediction.conf_logit[e]) > 0.5;
+            self.conf.0 += usize::from(predicted == target.connected);
+            self.conf.1 += 1;
+        }
+        // Type and state on the true joints.
+        for (e, target) in sample.edges.iter().enumerate() {
+            let Some(truth) = target.joint_type else {
+                continue;
+            };
+            let [p, r] = prediction.type_logits[e];
+            let predicted = if r > p {
+                JointType::Revolute
+            } else {
+                JointType::Prismatic
+            };
+            self.joint_type.0 += usize::from(predicted == truth);
+            self.joint_type.1 += 1;
+            if let (Some(state), Some([lower, upper])) = (target.state, target.range) {
+                let span = (upper - lower) as f64;
+                let error = (prediction.states[e][truth as usize] - state).abs() as f64 * span;
+                match truth {
+                    JointType::Revolute => {
+                        self.rev_err_deg.0 += error.to_degrees();
+                        self.rev_err_deg.1 += 1;
+                    }
+                    JointType::Prismatic => {
+                        self.pris_err_cm.0 += error * 100.0;
+                        self.pris_err_cm.1 += 1;
+                    }
+                }
+            }
+        }
+        // Joints decoded as the maximum spanning arborescence of the confidences.
+        let mut scores = vec![f32::NEG_INFINITY; n * n];
+        for (e, &[i, j]) in sample.edge_index.iter().enumerate() {
+            scores[i as usize * n + j as usize] = sigmoid(prediction.conf_logit[e]);
+        }
+        let parents = max_spanning_arborescence(n, &scores);
+        let (mut tp, mut fp) = (0, 0);
+        for (j, parent) in parents.iter().enumerate() {
+            if let Some(i) = *parent {
+                if sample.edges[pair_index(n, i, j)].connected {
+                    tp += 1;
+                } else {
+                    fp += 1;
+                }
+            }
+        }
+        let truths = sample.edges.iter().filter(|e| e.connected).count();
+        let fn_ = truths - tp;
+        self.edges.0 += tp;
+        self.edges.1 += fp;
+        self.edges.2 += fn_;
+        self.trees.0 += usize::from(fp == 0 && fn_ == 0);
+        self.trees.1 += 1;
+    }
+
+    /// The figures; a figure with nothing to count (no revolute joint, say) is NaN.
+    pub fn summary(&self) -> DecompositionMetrics {
+        let (tp, fp, fn_) = self.edges;
+        let f1 = if tp + fp + fn_ == 0 {
+            1.0
+        } else {
+            2.0 * tp as f64 / (2 * tp + fp + fn_) as f64
+        };
+        DecompositionMetrics {
+            lang_acc: ratio(self.lang),
+            conf_acc: ratio(self.conf),
+            type_acc: ratio(self.joint_type),
+            rev_err_deg: mean(self.rev_err_deg),
+            pris_err_cm: mean(self.pris_err_cm),
+            edge_f1: f1,
+            tree_acc: ratio(self.trees),
+        }
+    }
+}
