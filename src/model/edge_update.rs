@@ -5,6 +5,8 @@ use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::{relu, sigmoid};
 
+use super::gine::split_edge_index;
+
 /// χ_ij's layout.
 pub const CONF: usize = 0;
 /// Type logits: prismatic, revolute.
@@ -57,9 +59,7 @@ impl EdgeUpdate {
         edge_index: Tensor<2, Int>,
         edge_attr: Tensor<2>,
     ) -> Tensor<2> {
-        let [_, num_edges] = edge_index.dims();
-        let i = edge_index.clone().narrow(0, 0, 1).reshape([num_edges]);
-        let j = edge_index.narrow(0, 1, 1).reshape([num_edges]);
+        let (i, j) = split_edge_index(edge_index);
         let mut h = Tensor::cat(vec![x.clone().select(0, i), x.select(0, j), edge_attr], 1);
         let last = self.layers.len() - 1;
         for (k, (layer, norm)) in self.layers.iter().zip(&self.norms).enumerate() {

@@ -95,11 +95,17 @@ impl GineConv {
         edge_attr: Tensor<2>,
     ) -> Tensor<2> {
         let [num_nodes, _] = x.dims();
-        let [_, num_edges] = edge_index.dims();
-        let sources = edge_index.clone().narrow(0, 0, 1).reshape([num_edges]);
-        let targets = edge_index.narrow(0, 1, 1).reshape([num_edges]);
+        let (sources, targets) = split_edge_index(edge_index);
         let messages = self.message(x.clone().select(0, sources), edge_attr);
         let aggregated = self.aggregate(messages, targets, num_nodes);
         self.update(x, aggregated)
     }
+}
+
+/// The two rows of `edge_index` ([2, num_edges]): sources and targets, each [num_edges].
+pub fn split_edge_index(edge_index: Tensor<2, Int>) -> (Tensor<1, Int>, Tensor<1, Int>) {
+    let [_, num_edges] = edge_index.dims();
+    let sources = edge_index.clone().narrow(0, 0, 1).reshape([num_edges]);
+    let targets = edge_index.narrow(0, 1, 1).reshape([num_edges]);
+    (sources, targets)
 }
