@@ -41,3 +41,11 @@ fn a_config_with_a_typo_names_the_file() {
     let err = RunConfig::load(&path).unwrap_err();
     assert!(err.to_string().contains("bad.json"), "{err}");
 }
+
+#[test]
+fn every_shipped_config_feeds_the_gnn_the_tokenizers_dimension() {
+    for name in ["default.json", "dvae_paper.json"] {
+        let c = config(name);
+        assert_eq!(c.gnn.model.input_dim, c.tokenizer.model.token_dim, "{name}");
+    }
+}

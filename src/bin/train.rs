@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use artigraph::device::DeviceChoice;
 use artigraph::train::run::{
-    RunConfig, ensure_data, ensure_part_embeddings, ensure_tokenizer, save_run_config,
+    RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
 };
 use clap::{Parser, ValueEnum};
 
@@ -17,12 +17,16 @@ enum Stage {
     Dvae,
     /// Cache the part embeddings ψ of the part data (the stages before first).
     Embeddings,
+    /// Train the GNN on the cached ψ and report the test metrics (the stages before first).
+    Gnn,
     /// Every stage built so far.
     All,
 }
 
 #[derive(Parser)]
-#[command(about = "Train artigraph: data, the tokenizer, then the cached part embeddings")]
+#[command(
+    about = "Train artigraph: data, the tokenizer, the cached part embeddings, then the GNN and its test metrics"
+)]
 struct Args {
     /// A run config (JSON); without it, the embedded configs/default.json.
     #[arg(long)]
@@ -91,6 +95,18 @@ fn main() -> Result<()> {
         parts.test.len(),
         parts.train.dim,
         start.elapsed().as_secs_f64()
+    );
+    if args.stage == Stage::Embeddings {
+        return Ok(());
+    }
+    let m = ensure_gnn(&config, &parts, &device, args.resume)?;
+    println!(
+        "\n| lang acc | conf acc | type acc | rev err (°) | pris err (cm) | edge F1 | tree acc |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.3} | {:.3} |",
+        m.lang_acc, m.conf_acc, m.type_acc, m.rev_err_deg, m.pris_err_cm, m.edge_f1, m.tree_acc
     );
     Ok(())
 }

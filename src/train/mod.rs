@@ -2,6 +2,7 @@
 
 pub mod dvae;
 pub mod embeddings;
+pub mod gnn;
 pub mod metrics;
 pub mod renderer;
 pub mod run;

@@ -9,14 +9,18 @@ use super::dvae::{
     load_tokenizer, pretrain_tokenizer, tokenizer_dir,
 };
 use super::embeddings::{PartEmbeddings, cache_key, cached_part_embeddings};
+use super::gnn::{GNN_FILE, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn};
 use crate::asset::object_dirs;
 use crate::asset::synthetic::{Category, write_dataset};
 use crate::atomic::write_atomic;
 use crate::error::Error;
+use crate::eval::metrics::DecompositionMetrics;
 use crate::graph::DatasetConfig;
+use crate::graph::NameTable;
 use crate::graph::{GraphDataset, SplitDatasets};
 use crate::model::dvae::DiscreteVae;
 use crate::model::pooling::PoolingConfig;
+use std::sync::Arc;
 
 /// The configuration `train` runs with no arguments; the same text is `configs/default.json`.
 pub const DEFAULT_CONFIG: &str = include_str!("../../configs/default.json");
@@ -47,6 +51,9 @@ pub struct RunConfig {
     pub parts_data: DatasetConfig,
     #[config(default = "PoolingConfig::new()")]
     pub pooling: PoolingConfig,
+    /// The message-passing network; `model.input_dim` must equal the tokenizer's `token_dim`.
+    #[config(default = "GnnTrainingConfig::new()")]
+    pub gnn: GnnTrainingConfig,
 }
 
 impl RunConfig {
@@ -170,4 +177,46 @@ pub fn ensure_part_embeddings(
         valid,
         test,
     })
+}
+
+/// Trains the GNN on the cached ψ (or loads `<run>/gnn/gnn.bpk`), evaluates the test split and writes
+/// `<run>/metrics.json`.
+pub fn ensure_gnn(
+    config: &RunConfig,
+    parts: &PartData,
+    device: &Device,
+    resume: bool,
+) -> crate::Result<DecompositionMetrics> {
+    if config.gnn.model.input_dim != config.tokenizer.model.token_dim {
+        return Err(Error::Invalid {
+            path: config.run_dir().join("config.json"),
+            problem: format!(
+                "gnn.model.input_dim is {} but the tokenizer's token_dim is {}",
+                config.gnn.model.input_dim, config.tokenizer.model.token_dim
+            ),
+        });
+    }
+    let table = Arc::new(NameTable::load(Path::new(&config.parts_data.name_table))?);
+    let dir = config.run_dir().join("gnn");
+    let train = PartDataset::new(&parts.splits.train, &parts.train);
+    let valid = PartDataset::new(&parts.splits.valid, &parts.valid);
+    let test = PartDataset::new(&parts.splits.test, &parts.test);
+    let path = dir.join(GNN_FILE);
+    let model = if path.exists() && !resume {
+        load_gnn(&path, &config.gnn, device)?
+    } else {
+        train_gnn(
+            &dir,
+            &train,
+            &valid,
+            table.clone(),
+            &config.gnn,
+            device,
+            resume,
+        )?
+    };
+    let metrics = evaluate_gnn(&model, &test, table, device);
+    let json = serde_json::to_string_pretty(&metrics).unwrap_or_default();
+    write_atomic(&config.run_dir().join("metrics.json"), json.as_bytes())?;
+    Ok(metrics)
 }

@@ -1,0 +1,381 @@
+//! Training the message-passing network on cached part embeddings with Burn's Learner, and its test metrics.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use burn::data::dataloader::DataLoaderBuilder;
+use burn::data::dataloader::batcher::Batcher;
+use burn::data::dataset::{Dataset, DatasetError};
+use burn::optim::AdamConfig;
+use burn::prelude::*;
+use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
+use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
+
+use super::embeddings::PartEmbeddings;
+use super::metrics::{ScalarInput, ScalarMetric};
+use super::renderer::quiet_renderer;
+use crate::atomic::write_atomic;
+use crate::error::Error;
+use crate::eval::metrics::{DecompositionMetrics, MetricsAccumulator, ObjectPrediction};
+use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
+use crate::model::edge_update::{CONF, STATE, TYPE};
+use crate::model::loss::{LossTargets, LossWeights, decomposition_loss};
+use crate::model::mpnn::{Mpnn, MpnnConfig};
+
+#[derive(Config, Debug)]
+pub struct GnnTrainingConfig {
+    #[config(default = "MpnnConfig::new()")]
+    pub model: MpnnConfig,
+    #[config(default = "AdamConfig::new()")]
+    pub optimizer: AdamConfig,
+    #[config(default = "LossWeights::new()")]
+    pub weights: LossWeights,
+    #[config(default = 20)]
+    pub num_epochs: usize,
+    #[config(default = 32)]
+    pub batch_size: usize,
+    #[config(default = 1e-3)]
+    pub learning_rate: f64,
+    #[config(default = 0)]
+    pub seed: u64,
+}
+
+/// A graph sample with its cached ψ.
+#[derive(Debug, Clone)]
+pub struct PartSample {
+    pub sample: GraphSample,
+    /// [num_nodes, dim].
+    pub psi: Vec<f32>,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct PartDataset {
+    pub items: Vec<PartSample>,
+}
+
+impl PartDataset {
+    pub fn new(data: &GraphDataset, psi: &PartEmbeddings) -> Self {
+        let items = data
+            .samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| PartSample {
+                sample: s.clone(),
+                psi: psi.sample(i).to_vec(),
+            })
+            .collect();
+        Self { items }
+    }
+}
+
+impl Dataset<PartSample> for PartDataset {
+    fn get(&self, index: usize) -> Result<PartSample, DatasetError> {
+        self.items.get(index).cloned().ok_or_else(|| {
+            DatasetError::new(std::io::Error::other(format!(
+                "index {index} is past the {} samples",
+                self.items.len()
+            )))
+        })
+    }
+    fn len(&self) -> usize {
+        self.items.len()
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct DecomposerBatch {
+    pub graph: GraphBatch,
+    /// [num_nodes, dim].
+    pub psi: Tensor<2>,
+}
+
+#[derive(Debug, Clone)]
+pub struct DecomposerBatcher {
+    graphs: GraphBatcher,
+    dim: usize,
+}
+
+impl DecomposerBatcher {
+    pub fn new(table: Arc<NameTable>, dim: usize) -> Self {
+        Self {
+            graphs: GraphBatcher::new(table),
+            dim,
+        }
+    }
+}
+
+impl Batcher<PartSample, DecomposerBatch> for DecomposerBatcher {
+    fn batch(&self, items: Vec<PartSample>, device: &Device) -> DecomposerBatch {
+        let nodes: usize = items.iter().map(|i| i.sample.num_nodes).sum();
+        let psi: Vec<f32> = items.iter().flat_map(|i| i.psi.iter().copied()).collect();
+        let graph = self
+            .graphs
+            .batch(items.into_iter().map(|i| i.sample).collect(), device);
+        DecomposerBatch {
+            graph,
+            psi: Tensor::from_data(TensorData::new(psi, [nodes, self.dim]), device),
+        }
+    }
+}
+
+macro_rules! loss_term {
+    ($name:ident) => {
+        #[derive(Debug, Clone)]
+        pub struct $name {
+            pub value: Tensor<1>,
+            pub count: usize,
+        }
+        impl ScalarInput for $name {
+            fn value(&self) -> &Tensor<1> {
+                &self.value
+            }
+            fn count(&self) -> usize {
+                self.count
+            }
+        }
+    };
+}
+loss_term!(LangLoss);
+loss_term!(ConfLoss);
+loss_term!(TypeLoss);
+loss_term!(StateLoss);
+
+pub struct GnnStepOutput {
+    pub loss: Tensor<1>,
+    pub lang: Tensor<1>,
+    pub conf: Tensor<1>,
+    pub joint_type: Tensor<1>,
+    pub state: Tensor<1>,
+    pub graphs: usize,
+}
+
+impl ItemLazy for GnnStepOutput {
+    fn sync(self) -> Result<Self, burn::tensor::ExecutionError> {
+        self.loss.device().flush()?;
+        Ok(Self {
+            loss: self.loss.without_autodiff(),
+            lang: self.lang.without_autodiff(),
+            conf: self.conf.without_autodiff(),
+            joint_type: self.joint_type.without_autodiff(),
+            state: self.state.without_autodiff(),
+            graphs: self.graphs,
+        })
+    }
+}
+
+impl Adaptor<LossInput> for GnnStepOutput {
+    fn adapt(&self) -> LossInput {
+        LossInput::new(self.loss.clone())
+    }
+}
+
+macro_rules! adapt_term {
+    ($ty:ident, $field:ident) => {
+        impl Adaptor<$ty> for GnnStepOutput {
+            fn adapt(&self) -> $ty {
+                $ty {
+                    value: self.$field.clone(),
+                    count: self.graphs,
+                }
+            }
+        }
+    };
+}
+adapt_term!(LangLoss, lang);
+adapt_term!(ConfLoss, conf);
+adapt_term!(TypeLoss, joint_type);
+adapt_term!(StateLoss, state);
+
+/// The loss's targets from a batch.
+pub fn loss_targets(batch: &GraphBatch) -> LossTargets {
+    LossTargets {
+        lang: batch.lang_target.clone(),
+        conf: batch.conf_target.clone(),
+        joint_type: batch.type_target.clone(),
+        type_mask: batch.type_mask.clone(),
+        state: batch.state_target.clone(),
+        state_mask: batch.state_mask.clone(),
+    }
+}
+
+/// The loss weights travel with the model so that a train step, which sees only its batch, can read them.
+#[derive(Module, Debug)]
+pub struct Decomposer {
+    pub mpnn: Mpnn,
+    weights: [f64; 4],
+}
+
+impl Decomposer {
+    pub fn new(mpnn: Mpnn, weights: &LossWeights) -> Self {
+        Self {
+            mpnn,
+            weights: [
+                weights.lang,
+                weights.conf,
+                weights.joint_type,
+                weights.state,
+            ],
+        }
+    }
+
+    fn step_output(&self, batch: &DecomposerBatch) -> GnnStepOutput {
+        let out = self
+            .mpnn
+            .forward(batch.psi.clone(), batch.graph.edge_index.clone());
+        let [lang, conf, joint_type, state] = self.weights;
+        let weights = LossWeights::new()
+            .with_lang(lang)
+            .with_conf(conf)
+            .with_joint_type(joint_type)
+            .with_state(state);
+        let loss = decomposition_loss(out.lang, out.chi, &loss_targets(&batch.graph), &weights);
+        GnnStepOutput {
+            loss: loss.total,
+            lang: loss.lang,
+            conf: loss.conf,
+            joint_type: loss.joint_type,
+            state: loss.state,
+            graphs: batch.graph.num_graphs,
+        }
+    }
+}
+
+impl TrainStep for Decomposer {
+    type Input = DecomposerBatch;
+    type Output = GnnStepOutput;
+    fn step(&self, batch: DecomposerBatch) -> TrainOutput<GnnStepOutput> {
+        let output = self.step_output(&batch);
+        TrainOutput::new(self, output.loss.backward(), output)
+    }
+}
+
+impl InferenceStep for Decomposer {
+    type Input = DecomposerBatch;
+    type Output = GnnStepOutput;
+    fn step(&self, batch: DecomposerBatch) -> GnnStepOutput {
+        self.step_output(&batch)
+    }
+}
+
+pub const GNN_FILE: &str = "gnn.bpk";
+
+/// Trains in `dir` (config, Learner checkpoints and logs, `gnn.bpk`); `resume` continues from the last epoch.
+pub fn train_gnn(
+    dir: &Path,
+    train: &PartDataset,
+    valid: &PartDataset,
+    table: Arc<NameTable>,
+    config: &GnnTrainingConfig,
+    device: &Device,
+    resume: bool,
+) -> crate::Result<Decomposer> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_atomic(&dir.join("config.json"), config.to_string().as_bytes())?;
+    device.seed(config.seed);
+    let batcher = DecomposerBatcher::new(table, config.model.input_dim);
+    let loader_train = DataLoaderBuilder::new(batcher.clone())
+        .batch_size(config.batch_size)
+        .shuffle(config.seed)
+        .num_workers(1)
+        .build(train.clone());
+    let loader_valid = DataLoaderBuilder::new(batcher)
+        .batch_size(config.batch_size)
+        .num_workers(1)
+        .build(valid.clone());
+    let mut training = SupervisedTraining::new(dir, loader_train, loader_valid)
+        .metrics((
+            LossMetric::new(),
+            ScalarMetric::<LangLoss>::new("L_lang", 1.0, false),
+            ScalarMetric::<ConfLoss>::new("L_conf", 1.0, false),
+            ScalarMetric::<TypeLoss>::new("L_type", 1.0, false),
+            ScalarMetric::<StateLoss>::new("L_state", 1.0, false),
+        ))
+        .with_default_checkpointers()
+        .num_epochs(config.num_epochs)
+        .summary();
+    if resume && let Some(epoch) = super::dvae::latest_checkpoint(dir) {
+        training = training.checkpoint(epoch);
+    }
+    if let Some(renderer) = quiet_renderer() {
+        training = training.renderer(renderer);
+    }
+    let model = Decomposer::new(
+        config.model.init(&device.clone().autodiff()),
+        &config.weights,
+    );
+    let result = training.launch(Learner::new(
+        model,
+        config.optimizer.init(),
+        config.learning_rate,
+    ));
+    let path = dir.join(GNN_FILE);
+    let tmp = dir.join(format!(".{GNN_FILE}.tmp"));
+    result.model.save_file(&tmp).map_err(|e| Error::Invalid {
+        path: tmp.clone(),
+        problem: format!("cannot write the GNN: {e}"),
+    })?;
+    std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
+    load_gnn(&path, config, device)
+}
+
+/// Loads `gnn.bpk`; a file from another config is an error naming it.
+pub fn load_gnn(
+    path: &Path,
+    config: &GnnTrainingConfig,
+    device: &Device,
+) -> crate::Result<Decomposer> {
+    Decomposer::new(config.model.init(device), &config.weights)
+        .try_load_file(path)
+        .map_err(|e| Error::Invalid {
+            path: path.to_path_buf(),
+            problem: format!("cannot load the GNN with this config: {e}"),
+        })
+}
+
+/// The paper's metrics of `model` on `data`.
+pub fn evaluate_gnn(
+    model: &Decomposer,
+    data: &PartDataset,
+    table: Arc<NameTable>,
+    device: &Device,
+) -> DecompositionMetrics {
+    let batcher = DecomposerBatcher::new(table.clone(), model_input_dim(data));
+    let mut acc = MetricsAccumulator::default();
+    for chunk in data.items.chunks(32) {
+        let batch = batcher.batch(chunk.to_vec(), device);
+        let out = model
+            .mpnn
+            .forward(batch.psi, batch.graph.edge_index.clone());
+        let lang: Vec<f32> = out.lang.into_data().try_to_vec_as().unwrap_or_default();
+        let chi: Vec<f32> = out.chi.into_data().try_to_vec_as().unwrap_or_default();
+        let (mut node, mut edge) = (0usize, 0usize);
+        let dim = table.dim();
+        for item in chunk {
+            let s = &item.sample;
+            let e = s.num_edges();
+            let rows = &chi[edge * 5..(edge + e) * 5];
+            let prediction = ObjectPrediction {
+                lang: lang[node * dim..(node + s.num_nodes) * dim].to_vec(),
+                conf_logit: rows.chunks(5).map(|r| r[CONF]).collect(),
+                type_logits: rows
+                    .chunks(5)
+                    .map(|r| [r[TYPE.start], r[TYPE.start + 1]])
+                    .collect(),
+                states: rows
+                    .chunks(5)
+                    .map(|r| [r[STATE.start], r[STATE.start + 1]])
+                    .collect(),
+            };
+            acc.add(s, &prediction, &table);
+            node += s.num_nodes;
+            edge += e;
+        }
+    }
+    acc.summary()
+}
+
+fn model_input_dim(data: &PartDataset) -> usize {
+    data.items
+        .first()
+        .map_or(0, |i| i.psi.len() / i.sample.num_nodes.max(1))
+}
