@@ -12,7 +12,7 @@ use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 
 use super::embeddings::PartEmbeddings;
-use super::metrics::{ScalarInput, ScalarMetric};
+use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use super::renderer::quiet_renderer;
 use crate::atomic::write_atomic;
 use crate::error::Error;
@@ -118,27 +118,22 @@ impl Batcher<PartSample, DecomposerBatch> for DecomposerBatcher {
     }
 }
 
-macro_rules! loss_term {
-    ($name:ident) => {
-        #[derive(Debug, Clone)]
-        pub struct $name {
-            pub value: Tensor<1>,
-            pub count: usize,
-        }
-        impl ScalarInput for $name {
-            fn value(&self) -> &Tensor<1> {
-                &self.value
-            }
-            fn count(&self) -> usize {
-                self.count
-            }
-        }
-    };
-}
-loss_term!(LangLoss);
-loss_term!(ConfLoss);
-loss_term!(TypeLoss);
-loss_term!(StateLoss);
+scalar_input!(
+    /// L_lang of a batch.
+    LangLoss
+);
+scalar_input!(
+    /// L_conf of a batch.
+    ConfLoss
+);
+scalar_input!(
+    /// L_type of a batch.
+    TypeLoss
+);
+scalar_input!(
+    /// L_state of a batch.
+    StateLoss
+);
 
 pub struct GnnStepOutput {
     pub loss: Tensor<1>,

@@ -39,6 +39,8 @@ macro_rules! scalar_input {
     };
 }
 
+pub(crate) use scalar_input;
+
 scalar_input!(
     /// Chamfer-L1 of the fine reconstruction.
     CdL1Input
