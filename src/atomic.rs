@@ -20,3 +20,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     file.sync_all().map_err(|e| Error::io(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
+
+/// Saves a Burn module's record to `path` through a hidden temporary file and a rename.
+pub fn save_module_atomic<M: burn::module::Module>(module: M, path: &Path) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    module.save_file(&tmp).map_err(|e| Error::Invalid {
+        path: tmp.clone(),
+        problem: format!("cannot write the module: {e}"),
+    })?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}

@@ -15,7 +15,7 @@ use super::renderer::quiet_renderer;
 use super::tokens::{
     GroupedCloud, GroupedDataset, Schedule, TokenizerBatch, TokenizerBatcher, grouped_tensors,
 };
-use crate::atomic::write_atomic;
+use crate::atomic::{save_module_atomic, write_atomic};
 use crate::error::Error;
 use crate::graph::GraphDataset;
 use crate::model::chamfer::chamfer_l1;
@@ -279,12 +279,7 @@ pub fn pretrain_tokenizer(
     ));
 
     let path = dir.join(TOKENIZER_FILE);
-    let tmp = dir.join(format!(".{TOKENIZER_FILE}.tmp"));
-    result.model.save_file(&tmp).map_err(|e| Error::Invalid {
-        path: tmp.clone(),
-        problem: format!("cannot write the tokenizer: {e}"),
-    })?;
-    std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
+    save_module_atomic(result.model, &path)?;
 
     let model = load_tokenizer(&path, &config.model, device)?;
     let mut report = evaluate_tokenizer(&model, valid, config.batch_size, device);

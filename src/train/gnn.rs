@@ -14,7 +14,7 @@ use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, Train
 use super::embeddings::PartEmbeddings;
 use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use super::renderer::quiet_renderer;
-use crate::atomic::write_atomic;
+use crate::atomic::{save_module_atomic, write_atomic};
 use crate::error::Error;
 use crate::eval::metrics::{DecompositionMetrics, MetricsAccumulator, ObjectPrediction};
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
@@ -304,12 +304,7 @@ pub fn train_gnn(
         config.learning_rate,
     ));
     let path = dir.join(GNN_FILE);
-    let tmp = dir.join(format!(".{GNN_FILE}.tmp"));
-    result.model.save_file(&tmp).map_err(|e| Error::Invalid {
-        path: tmp.clone(),
-        problem: format!("cannot write the GNN: {e}"),
-    })?;
-    std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
+    save_module_atomic(result.model, &path)?;
     load_gnn(&path, config, device)
 }
 
