@@ -34,3 +34,16 @@ pub fn save_module_atomic<M: burn::module::Module>(module: M, path: &Path) -> Re
     })?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
+
+/// Loads a record written by [`save_module_atomic`] into `module`; a record from another config is an error that
+/// names the file and what it should have held.
+pub fn load_module_checked<M: burn::module::Module>(
+    module: M,
+    path: &Path,
+    what: &str,
+) -> Result<M> {
+    module.try_load_file(path).map_err(|e| Error::Invalid {
+        path: path.to_path_buf(),
+        problem: format!("cannot load the {what} with this config: {e}"),
+    })
+}

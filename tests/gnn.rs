@@ -9,10 +9,10 @@ use artigraph::cloud::{CaptureConfig, sample_state};
 use artigraph::device::DeviceChoice;
 use artigraph::graph::pose_rng;
 use artigraph::model::mpnn::MpnnConfig;
-use artigraph::train::dvae::latest_checkpoint;
 use artigraph::train::gnn::{
     GnnTrainingConfig, PartDataset, PartSample, evaluate_gnn, load_gnn, train_gnn,
 };
+use artigraph::train::learner::latest_checkpoint;
 
 fn parts(count: usize, dim: usize) -> PartDataset {
     let dir = tempfile::tempdir().unwrap();

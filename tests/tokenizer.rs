@@ -258,7 +258,8 @@ fn save_then_load_gives_bit_identical_encodings_and_a_wrong_config_is_refused() 
 
 #[test]
 fn pretraining_writes_its_run_folder_and_resumes_from_the_last_epoch() {
-    use artigraph::train::dvae::{TokenizerTrainingConfig, latest_checkpoint, pretrain_tokenizer};
+    use artigraph::train::dvae::{TokenizerTrainingConfig, pretrain_tokenizer};
+    use artigraph::train::learner::latest_checkpoint;
     use artigraph::train::tokens::GroupedDataset;
     let model = tiny();
     let train = GroupedDataset {

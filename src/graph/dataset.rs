@@ -1,7 +1,7 @@
 //! Splits by instance and the Burn dataset of graph samples.
 
 use burn::config::Config;
-use burn::data::dataset::Dataset;
+use burn::data::dataset::{Dataset, DatasetError};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
@@ -243,17 +243,19 @@ impl GraphDataset {
     }
 }
 
+/// Item `index` of an in-memory dataset, or an error naming the index and the size.
+pub fn item_at<T: Clone>(items: &[T], index: usize) -> std::result::Result<T, DatasetError> {
+    items.get(index).cloned().ok_or_else(|| {
+        DatasetError::new(std::io::Error::other(format!(
+            "index {index} is past the {} items",
+            items.len()
+        )))
+    })
+}
+
 impl Dataset<GraphSample> for GraphDataset {
-    fn get(
-        &self,
-        index: usize,
-    ) -> std::result::Result<GraphSample, burn::data::dataset::DatasetError> {
-        self.samples.get(index).cloned().ok_or_else(|| {
-            burn::data::dataset::DatasetError::new(std::io::Error::other(format!(
-                "index {index} is past the {} samples",
-                self.samples.len()
-            )))
-        })
+    fn get(&self, index: usize) -> std::result::Result<GraphSample, DatasetError> {
+        item_at(&self.samples, index)
     }
 
     fn len(&self) -> usize {

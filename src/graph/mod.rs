@@ -7,8 +7,8 @@ mod sample;
 
 pub use batch::{GraphBatch, GraphBatcher};
 pub use dataset::{
-    DatasetConfig, GraphDataset, Split, SplitDatasets, category_key, category_selected, pose_rng,
-    split_instances, stable_hash,
+    DatasetConfig, GraphDataset, Split, SplitDatasets, category_key, category_selected, item_at,
+    pose_rng, split_instances, stable_hash,
 };
 pub use names::{DEFAULT_NAME_TABLE, NameTable};
 pub use sample::{EdgeTarget, GraphSample, JointType, pair_index};

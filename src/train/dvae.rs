@@ -10,12 +10,12 @@ use burn::prelude::*;
 use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 
+use super::learner::{latest_checkpoint, resume_and_render};
 use super::metrics::{CdL1Input, KlInput, ScalarMetric, TokensInput, TokensUsedMetric};
-use super::renderer::quiet_renderer;
 use super::tokens::{
     GroupedCloud, GroupedDataset, Schedule, TokenizerBatch, TokenizerBatcher, grouped_tensors,
 };
-use crate::atomic::{save_module_atomic, write_atomic};
+use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
 use crate::error::Error;
 use crate::graph::GraphDataset;
 use crate::model::chamfer::chamfer_l1;
@@ -178,33 +178,13 @@ pub fn group_dataset(data: &GraphDataset, model: &DvaeConfig, seed: u64) -> Grou
     GroupedDataset { items }
 }
 
-/// The latest epoch with a model checkpoint under `dir/checkpoint`.
-pub fn latest_checkpoint(dir: &Path) -> Option<usize> {
-    std::fs::read_dir(dir.join("checkpoint"))
-        .ok()?
-        .filter_map(|e| {
-            let name = e.ok()?.file_name().to_string_lossy().into_owned();
-            name.strip_prefix("model-")?
-                .strip_suffix(".bpk")?
-                .parse()
-                .ok()
-        })
-        .max()
-}
-
 /// Loads a tokenizer written by [`pretrain_tokenizer`]; a file from another config is an error naming it.
 pub fn load_tokenizer(
     path: &Path,
     config: &DvaeConfig,
     device: &Device,
 ) -> crate::Result<DiscreteVae> {
-    config
-        .init(device)
-        .try_load_file(path)
-        .map_err(|e| Error::Invalid {
-            path: path.to_path_buf(),
-            problem: format!("cannot load the tokenizer with this config: {e}"),
-        })
+    load_module_checked(config.init(device), path, "tokenizer")
 }
 
 /// Pretrains the tokenizer in `dir` (its own run folder: `config.json`, Learner checkpoints and logs,
@@ -255,7 +235,7 @@ pub fn pretrain_tokenizer(
         .num_workers(1)
         .build(valid.clone());
 
-    let mut training = SupervisedTraining::new(dir, loader_train, loader_valid)
+    let training = SupervisedTraining::new(dir, loader_train, loader_valid)
         .metrics((
             LossMetric::new(),
             ScalarMetric::<CdL1Input>::new("CD-L1 (1e-3)", 1e3, false),
@@ -265,12 +245,7 @@ pub fn pretrain_tokenizer(
         .with_default_checkpointers()
         .num_epochs(config.num_epochs)
         .summary();
-    if let Some(epoch) = checkpoint {
-        training = training.checkpoint(epoch);
-    }
-    if let Some(renderer) = quiet_renderer() {
-        training = training.renderer(renderer);
-    }
+    let training = resume_and_render(training, checkpoint);
     let model = config.model.init(&device.clone().autodiff());
     let result = training.launch(Learner::new(
         model,

@@ -12,9 +12,9 @@ use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 
 use super::embeddings::PartEmbeddings;
+use super::learner::{latest_checkpoint, resume_and_render};
 use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
-use super::renderer::quiet_renderer;
-use crate::atomic::{save_module_atomic, write_atomic};
+use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
 use crate::error::Error;
 use crate::eval::metrics::{DecompositionMetrics, MetricsAccumulator, ObjectPrediction};
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
@@ -70,12 +70,7 @@ impl PartDataset {
 
 impl Dataset<PartSample> for PartDataset {
     fn get(&self, index: usize) -> Result<PartSample, DatasetError> {
-        self.items.get(index).cloned().ok_or_else(|| {
-            DatasetError::new(std::io::Error::other(format!(
-                "index {index} is past the {} samples",
-                self.items.len()
-            )))
-        })
+        crate::graph::item_at(&self.items, index)
     }
     fn len(&self) -> usize {
         self.items.len()
@@ -277,7 +272,7 @@ pub fn train_gnn(
         .batch_size(config.batch_size)
         .num_workers(1)
         .build(valid.clone());
-    let mut training = SupervisedTraining::new(dir, loader_train, loader_valid)
+    let training = SupervisedTraining::new(dir, loader_train, loader_valid)
         .metrics((
             LossMetric::new(),
             ScalarMetric::<LangLoss>::new("L_lang", 1.0, false),
@@ -288,12 +283,8 @@ pub fn train_gnn(
         .with_default_checkpointers()
         .num_epochs(config.num_epochs)
         .summary();
-    if resume && let Some(epoch) = super::dvae::latest_checkpoint(dir) {
-        training = training.checkpoint(epoch);
-    }
-    if let Some(renderer) = quiet_renderer() {
-        training = training.renderer(renderer);
-    }
+    let checkpoint = if resume { latest_checkpoint(dir) } else { None };
+    let training = resume_and_render(training, checkpoint);
     let model = Decomposer::new(
         config.model.init(&device.clone().autodiff()),
         &config.weights,
@@ -314,12 +305,11 @@ pub fn load_gnn(
     config: &GnnTrainingConfig,
     device: &Device,
 ) -> crate::Result<Decomposer> {
-    Decomposer::new(config.model.init(device), &config.weights)
-        .try_load_file(path)
-        .map_err(|e| Error::Invalid {
-            path: path.to_path_buf(),
-            problem: format!("cannot load the GNN with this config: {e}"),
-        })
+    load_module_checked(
+        Decomposer::new(config.model.init(device), &config.weights),
+        path,
+        "GNN",
+    )
 }
 
 /// The paper's metrics of `model` on `data`.

@@ -3,6 +3,7 @@
 pub mod dvae;
 pub mod embeddings;
 pub mod gnn;
+pub mod learner;
 pub mod metrics;
 pub mod renderer;
 pub mod run;

@@ -79,12 +79,7 @@ pub struct GroupedDataset {
 
 impl Dataset<GroupedCloud> for GroupedDataset {
     fn get(&self, index: usize) -> Result<GroupedCloud, DatasetError> {
-        self.items.get(index).cloned().ok_or_else(|| {
-            DatasetError::new(std::io::Error::other(format!(
-                "index {index} is past the {} clouds",
-                self.items.len()
-            )))
-        })
+        crate::graph::item_at(&self.items, index)
     }
 
     fn len(&self) -> usize {
