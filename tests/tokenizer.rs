@@ -10,7 +10,7 @@ use artigraph::model::chamfer::{chamfer_l1, chamfer_l2};
 use artigraph::model::dvae::{DiscreteVae, DvaeConfig};
 use artigraph::model::pooling::PoolingConfig;
 use artigraph::train::dvae::load_tokenizer;
-use artigraph::train::embeddings::{absolute_groups, cloud_tensor, labels_tensor};
+use artigraph::train::embeddings::{cloud_tensor, labels_tensor, members_tensor};
 use artigraph::train::tokens::{GroupedCloud, grouped_tensors};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
@@ -143,11 +143,35 @@ fn pooling_weights_sum_to_one_and_are_nearly_one_hot() {
     let pooling = PoolingConfig::new().init();
     let d = device();
     let cd = pooling.chamfer_matrix(
-        absolute_groups(&grouped, &d),
         cloud_tensor(&points, &d),
         labels_tensor(&labels, &d),
+        members_tensor(&grouped, &d),
+        grouped.grouping.group_size,
         3,
     );
+    // Against brute force: the Chamfer-L2 of each group's points and each part's points.
+    let cd_host: Vec<f32> = cd.clone().into_data().try_to_vec_as().unwrap();
+    let m = grouped.grouping.group_size;
+    let sq = |a: [f32; 3], b: [f32; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f32>();
+    let nearest =
+        |p: [f32; 3], set: &[[f32; 3]]| set.iter().map(|&q| sq(p, q)).fold(f32::MAX, f32::min);
+    for (j, group) in grouped.grouping.members.chunks(m).enumerate() {
+        let group: Vec<[f32; 3]> = group.iter().map(|&i| points[i as usize]).collect();
+        for k in 0..3u32 {
+            let part: Vec<[f32; 3]> = (0..points.len())
+                .filter(|&i| labels[i] == k)
+                .map(|i| points[i])
+                .collect();
+            let g2p = group.iter().map(|&p| nearest(p, &part)).sum::<f32>() / group.len() as f32;
+            let p2g = part.iter().map(|&p| nearest(p, &group)).sum::<f32>() / part.len() as f32;
+            let got = cd_host[j * 3 + k as usize];
+            assert!(
+                (got - (g2p + p2g)).abs() < 1e-5,
+                "group {j} part {k}: {got} vs {}",
+                g2p + p2g
+            );
+        }
+    }
     let weights = pooling.weights(cd.clone());
     let sums: Vec<f32> = weights
         .clone()
@@ -180,9 +204,10 @@ fn pooling_is_equivariant_to_relabelling() {
     let pooled = |order: [u32; 3]| {
         let (points, labels, grouped) = blobs(order);
         let (_, psi) = PoolingConfig::new().init().forward(
-            absolute_groups(&grouped, &d),
             cloud_tensor(&points, &d),
             labels_tensor(&labels, &d),
+            members_tensor(&grouped, &d),
+            grouped.grouping.group_size,
             3,
             phi.clone(),
         );

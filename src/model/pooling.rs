@@ -3,9 +3,7 @@
 use burn::prelude::*;
 use burn::tensor::activation::softmax;
 
-use super::chamfer::pairwise_sq_distances;
-
-/// How many floats one chunk of the [G·M, parts, N] distance tensor may hold.
+/// How many floats one chunk of the [N, parts, N] masked distance tensor may hold.
 const CHUNK_ELEMENTS: usize = 1 << 24;
 
 #[derive(Config, Debug)]
@@ -39,34 +37,42 @@ pub struct ChamferPooling {
 }
 
 impl ChamferPooling {
-    /// CD between every group and every part.
+    /// CD between every group and every part. Group points are cloud points, so one [N, N] distance matrix
+    /// serves both directions: rows gathered by `members` give group → cloud, and a masked minimum over each
+    /// part's columns gives every point's distance to every part.
     ///
     /// # Shapes
-    /// `groups`: [G, M, 3] absolute group points; `cloud`: [N, 3]; `labels`: [N] in 0..num_parts;
+    /// `cloud`: [N, 3]; `labels`: [N] in 0..num_parts; `members`: [G · M], each group's point indices;
     /// returns [G, num_parts].
     pub fn chamfer_matrix(
         &self,
-        groups: Tensor<3>,
         cloud: Tensor<2>,
         labels: Tensor<1, Int>,
+        members: Tensor<1, Int>,
+        group_size: usize,
         num_parts: usize,
     ) -> Tensor<2> {
-        let [g, m, _] = groups.dims();
         let [n, _] = cloud.dims();
-        let device = cloud.device();
-        let d = pairwise_sq_distances(groups.reshape([1, g * m, 3]), cloud.unsqueeze_dim(0))
-            .reshape([g * m, n]);
+        let m = group_size.max(1);
+        let g = members.dims()[0] / m;
+        let d = gram_sq_distances(cloud); // [N, N]
         let member = labels.one_hot::<2>(num_parts).float(); // [N, K]
         let counts = member.clone().sum_dim(0); // [1, K]
 
         // Part → group: each part point's nearest point of group j, averaged over the part.
-        let part_to_group = d.clone().reshape([g, m, n]).min_dim(1).squeeze_dim::<2>(1); // [G, N]
+        let part_to_group = d
+            .clone()
+            .select(0, members.clone())
+            .reshape([g, m, n])
+            .min_dim(1)
+            .squeeze_dim::<2>(1); // [G, N]
         let part_to_group = part_to_group.matmul(member.clone()) / counts.clamp_min(1.0); // [G, K]
 
-        // Group → part: each group point's nearest point of part k (others pushed out of reach), averaged over M.
+        // Group → part: every point's nearest point of part k (others pushed out of reach), then averaged over
+        // each group's members.
         let far = 1e12;
         let outside = (member.ones_like() - member).swap_dims(0, 1) * far; // [K, N]
-        let chunk = (CHUNK_ELEMENTS / (g * m * n).max(1)).clamp(1, num_parts);
+        let chunk = (CHUNK_ELEMENTS / (n * n).max(1)).clamp(1, num_parts.max(1));
         let mut columns = Vec::with_capacity(num_parts.div_ceil(chunk));
         for start in (0..num_parts).step_by(chunk) {
             let end = (start + chunk).min(num_parts);
@@ -74,17 +80,18 @@ impl ChamferPooling {
                 .clone()
                 .narrow(0, start, end - start)
                 .unsqueeze_dim::<3>(0); // [1, c, N]
-            let nearest = (d.clone().unsqueeze_dim::<3>(1) + mask)
-                .min_dim(2)
-                .squeeze_dim::<2>(2); // [G·M, c]
             columns.push(
-                nearest
-                    .reshape([g, m, end - start])
-                    .mean_dim(1)
-                    .squeeze_dim::<2>(1),
-            ); // [G, c]
+                (d.clone().unsqueeze_dim::<3>(1) + mask)
+                    .min_dim(2)
+                    .squeeze_dim::<2>(2),
+            ); // [N, c]
         }
-        let group_to_part = Tensor::cat(columns, 1).to_device(&device); // [G, K]
+        let nearest = Tensor::cat(columns, 1); // [N, K]
+        let group_to_part = nearest
+            .select(0, members)
+            .reshape([g, m, num_parts])
+            .mean_dim(1)
+            .squeeze_dim::<2>(1); // [G, K]
         group_to_part + part_to_group
     }
 
@@ -101,14 +108,24 @@ impl ChamferPooling {
     /// The whole of equation 3 for one cloud; returns (M [G, K], ψ [K, token_dim]).
     pub fn forward(
         &self,
-        groups: Tensor<3>,
         cloud: Tensor<2>,
         labels: Tensor<1, Int>,
+        members: Tensor<1, Int>,
+        group_size: usize,
         num_parts: usize,
         phi: Tensor<2>,
     ) -> (Tensor<2>, Tensor<2>) {
-        let weights = self.weights(self.chamfer_matrix(groups, cloud, labels, num_parts));
+        let chamfer = self.chamfer_matrix(cloud, labels, members, group_size, num_parts);
+        let weights = self.weights(chamfer);
         let psi = self.pool(weights.clone(), phi);
         (weights, psi)
     }
+}
+
+/// [N, N] squared distances as |a|² + |b|² − 2a·b, one matrix product. Pooling needs only which group is
+/// nearest, which the form's rounding (about 1e-7 in the unit sphere) does not change; it is clamped at zero.
+fn gram_sq_distances(points: Tensor<2>) -> Tensor<2> {
+    let norms = points.clone().powi_scalar(2).sum_dim(1); // [N, 1]
+    let gram = points.clone().matmul(points.transpose()); // [N, N]
+    (norms.clone() + norms.transpose() - gram * 2.0).clamp_min(0.0)
 }

@@ -146,9 +146,10 @@ pub fn encode_parts(
             let phi_i = phi.clone().narrow(0, i, 1).reshape([g, dim]);
             let num_parts = cloud.labels.iter().max().map_or(0, |&l| l as usize + 1);
             let (_, psi) = pooling.forward(
-                absolute_groups(cloud, device),
                 cloud_tensor(&cloud.points, device),
                 labels_tensor(&cloud.labels, device),
+                members_tensor(cloud, device),
+                cloud.grouping.group_size,
                 num_parts,
                 phi_i,
             );
@@ -238,16 +239,11 @@ pub fn encode_cloud(
     }
 }
 
-/// [G, M, 3]: each group's points in cloud coordinates.
-pub fn absolute_groups(cloud: &GroupedCloud, device: &Device) -> Tensor<3> {
-    let (g, m) = (cloud.num_groups(), cloud.grouping.group_size);
-    let flat: Vec<f32> = cloud
-        .grouping
-        .members
-        .iter()
-        .flat_map(|&i| cloud.points[i as usize])
-        .collect();
-    Tensor::from_data(TensorData::new(flat, [g, m, 3]), device)
+/// [G · M]: each group's point indices.
+pub fn members_tensor(cloud: &GroupedCloud, device: &Device) -> Tensor<1, Int> {
+    let v: Vec<i64> = cloud.grouping.members.iter().map(|&i| i as i64).collect();
+    let n = v.len();
+    Tensor::from_data(TensorData::new(v, [n]), device)
 }
 
 /// [N, 3].
