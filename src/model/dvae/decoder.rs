@@ -5,8 +5,8 @@ use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
-/// The 2×2 folding grid's half-width, as in Point-BERT.
-const GRID: f32 = 0.05;
+/// The 2×2 folding grid's half-width in cloud units, as in Point-BERT.
+const GRID: f64 = 0.05;
 
 #[derive(Module, Debug)]
 pub struct FoldingDecoder {
@@ -14,6 +14,9 @@ pub struct FoldingDecoder {
     fold: Vec<Linear>,
     fold_bn: Vec<BatchNorm>,
     num_coarse: usize,
+    /// The grid's half-width in the decoder's units: Point-BERT's, times the point scale. Left at 0.05 in
+    /// scaled units the four seeds of a coarse point are nearly equal and the fine points collapse onto it.
+    grid: f64,
 }
 
 impl FoldingDecoder {
@@ -23,6 +26,7 @@ impl FoldingDecoder {
         mlp_hidden: usize,
         fold_hidden: usize,
         group_size: usize,
+        point_scale: f64,
         device: &Device,
     ) -> Self {
         let num_coarse = group_size / 4;
@@ -42,6 +46,7 @@ impl FoldingDecoder {
                 BatchNormConfig::new(fold_hidden).init(device),
             ],
             num_coarse,
+            grid: GRID * point_scale,
         }
     }
 
@@ -63,11 +68,9 @@ impl FoldingDecoder {
             .unsqueeze_dim::<4>(2)
             .expand([rows, mc, 4, 3])
             .reshape([rows, fine_n, 3]);
+        let g = self.grid as f32;
         let grid = Tensor::<2>::from_data(
-            TensorData::new(
-                vec![-GRID, -GRID, -GRID, GRID, GRID, -GRID, GRID, GRID],
-                [4, 2],
-            ),
+            TensorData::new(vec![-g, -g, -g, g, g, -g, g, g], [4, 2]),
             &features.device(),
         );
         let seed = grid

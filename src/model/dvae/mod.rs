@@ -75,6 +75,7 @@ impl DvaeConfig {
                 self.decoder_mlp_hidden,
                 self.decoder_fold_hidden,
                 self.grouping.group_size,
+                self.point_scale,
                 device,
             ),
             dgcnn_k: self.dgcnn_k,
