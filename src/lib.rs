@@ -8,6 +8,7 @@
 pub mod asset;
 pub mod atomic;
 pub mod cloud;
+pub mod decomposer;
 pub mod device;
 pub mod error;
 pub mod eval;
@@ -16,4 +17,5 @@ pub mod model;
 pub mod progress;
 pub mod train;
 
+pub use decomposer::{Decomposer, Decomposition, Joint, Part, PartCloud};
 pub use error::{Error, Result};

@@ -100,3 +100,62 @@ fn farthest_point_sampling_takes_seeds_first_and_spreads_out() {
         "no index twice"
     );
 }
+
+#[test]
+fn part_geometry_describes_each_part_and_follows_its_label() {
+    use artigraph::cloud::{PART_GEOMETRY_DIM, part_geometry};
+    // Part 0: the corners of the box [0, 1] × [0, 2] × [0, 0]; part 1: one point at (-1, -1, -1). Part 0's
+    // x and y are uncorrelated, z is constant: all correlations 0.
+    let points = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 2.0, 0.0],
+        [1.0, 2.0, 0.0],
+        [-1.0, -1.0, -1.0],
+    ];
+    let g = part_geometry(&points, &[0, 0, 0, 0, 1], 2);
+    assert_eq!(g.len(), 2 * PART_GEOMETRY_DIM);
+    let expected0 = [
+        0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 0.0, 0.5, 1.0, 0.0, 0.8, 0.0, 0.0, 0.0,
+    ];
+    for (got, want) in g[..PART_GEOMETRY_DIM].iter().zip(expected0) {
+        assert!((got - want).abs() < 1e-6, "{g:?}");
+    }
+    assert_eq!(
+        g[PART_GEOMETRY_DIM..PART_GEOMETRY_DIM + 3],
+        [-1.0, -1.0, -1.0]
+    );
+    // A diagonal segment in the xy-plane: x and y fully correlated, or anti-correlated when mirrored.
+    let line = [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0]];
+    assert!((part_geometry(&line, &[0, 0, 0], 1)[13] - 1.0).abs() < 1e-6);
+    let mirrored = line.map(|p| [p[0], -p[1], p[2]]);
+    assert!((part_geometry(&mirrored, &[0, 0, 0], 1)[13] + 1.0).abs() < 1e-6);
+    // Swapping the labels swaps the rows.
+    let swapped = part_geometry(&points, &[1, 1, 1, 1, 0], 2);
+    assert_eq!(swapped[..PART_GEOMETRY_DIM], g[PART_GEOMETRY_DIM..]);
+    assert_eq!(swapped[PART_GEOMETRY_DIM..], g[..PART_GEOMETRY_DIM]);
+}
+
+#[test]
+fn pair_geometry_measures_offsets_and_gaps_in_pair_order() {
+    use artigraph::cloud::{PAIR_GEOMETRY_DIM, pair_geometry};
+    use artigraph::graph::pair_index;
+    // Part 0 at x = 0 and x = 1, part 1 at x = 3, part 2 at x = 10.
+    let points = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [3.0, 0.0, 0.0],
+        [10.0, 0.0, 0.0],
+    ];
+    let g = pair_geometry(&points, &[0, 0, 1, 2], 3);
+    assert_eq!(g.len(), 6 * PAIR_GEOMETRY_DIM);
+    let row = |i: usize, j: usize| {
+        let e = pair_index(3, i, j);
+        g[e * PAIR_GEOMETRY_DIM..(e + 1) * PAIR_GEOMETRY_DIM].to_vec()
+    };
+    // 0 → 1: offset 3 − 0.5, gap 2 (from x = 1), mean distance of 1's points to part 0: 2.
+    assert_eq!(row(0, 1), vec![2.5, 0.0, 0.0, 2.0, 2.0]);
+    // 1 → 0: the gap is symmetric; the mean distance of 0's points to part 1 is (3 + 2) / 2.
+    assert_eq!(row(1, 0), vec![-2.5, 0.0, 0.0, 2.0, 2.5]);
+    assert_eq!(row(1, 2), vec![7.0, 0.0, 0.0, 7.0, 7.0]);
+}

@@ -24,13 +24,29 @@ fn default_json_is_the_code_default() {
 }
 
 #[test]
-fn the_paper_tokenizer_has_the_authors_sizes() {
-    let paper = config("dvae_paper.json");
-    let m = &paper.tokenizer.model;
-    assert_eq!((m.grouping.num_groups, m.grouping.group_size), (64, 32));
-    assert_eq!((m.num_tokens, m.token_dim), (8192, 768));
-    assert_eq!(paper.tokenizer_data.capture.num_points, 1024);
-    assert_eq!(paper.tokenizer_data.poses_per_instance, 10);
+fn the_paper_configs_have_the_authors_sizes() {
+    for name in ["dvae_paper.json", "paper.json"] {
+        let paper = config(name);
+        let m = &paper.tokenizer.model;
+        assert_eq!((m.grouping.num_groups, m.grouping.group_size), (64, 32));
+        assert_eq!((m.num_tokens, m.token_dim), (8192, 768));
+        assert_eq!(paper.tokenizer_data.capture.num_points, 1024);
+        assert_eq!(paper.tokenizer_data.poses_per_instance, 10);
+    }
+    assert_eq!(config("paper.json").parts_data.poses_per_instance, 100);
+}
+
+#[test]
+fn each_table3_category_config_is_the_default_on_that_category() {
+    use artigraph::eval::evaluate::{TABLE3, category_config};
+    for (_, category) in TABLE3 {
+        let shipped: serde_json::Value =
+            serde_json::from_str(&config(&format!("{category}.json")).to_string()).unwrap();
+        let expected: serde_json::Value =
+            serde_json::from_str(&category_config(&RunConfig::embedded(), category).to_string())
+                .unwrap();
+        assert_eq!(shipped, expected, "{category}");
+    }
 }
 
 #[test]
@@ -44,8 +60,13 @@ fn a_config_with_a_typo_names_the_file() {
 
 #[test]
 fn every_shipped_config_feeds_the_gnn_the_tokenizers_dimension() {
-    for name in ["default.json", "dvae_paper.json"] {
-        let c = config(name);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        if !name.ends_with(".json") {
+            continue;
+        }
+        let c = config(&name);
         assert_eq!(c.gnn.model.input_dim, c.tokenizer.model.token_dim, "{name}");
     }
 }

@@ -10,7 +10,7 @@ use artigraph::device::DeviceChoice;
 use artigraph::graph::pose_rng;
 use artigraph::model::mpnn::MpnnConfig;
 use artigraph::train::gnn::{
-    GnnTrainingConfig, PartDataset, PartSample, evaluate_gnn, load_gnn, train_gnn,
+    Features, GnnTrainingConfig, PartDataset, PartSample, evaluate_gnn, load_gnn, train_gnn,
 };
 use artigraph::train::learner::latest_checkpoint;
 
@@ -26,13 +26,20 @@ fn parts(count: usize, dim: usize) -> PartDataset {
                 .capture(&q, &CaptureConfig::new().with_num_points(64), &mut rng)
                 .unwrap();
             let sample = artigraph::graph::GraphSample::new(&model, cloud, &q, &table).unwrap();
-            // ψ stands in for the tokenizer: a fixed pseudo-random vector per part name.
-            let psi = sample
+            // ψ stands in for the tokenizer: a fixed pseudo-random vector per part name; the part geometry follows.
+            let psi: Vec<f32> = sample
                 .node_name_index
                 .iter()
                 .flat_map(|&n| (0..dim).map(move |k| ((n * 31 + k * 7) as f32).sin()))
                 .collect();
-            PartSample { sample, psi }
+            PartSample::new(
+                sample,
+                &psi,
+                Features {
+                    part: true,
+                    pairs: true,
+                },
+            )
         })
         .collect();
     PartDataset { items }

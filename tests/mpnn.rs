@@ -116,6 +116,14 @@ fn gine_aggregates_messages_by_target() {
     let summed = conv.aggregate(messages, ints(&[2, 2, 0]), 3);
     let v: Vec<f32> = summed.into_data().try_to_vec_as().unwrap();
     assert_eq!(v, vec![5.0, 5.0, 0.0, 0.0, 11.0, 22.0]);
+    // The mean divides by the in-degree; a node with no messages keeps zeros.
+    let conv = GineConvConfig::new(2, 3)
+        .with_aggregation(artigraph::model::gine::Aggregation::Mean)
+        .init(&device());
+    let messages = t2(&[1.0, 2.0, 10.0, 20.0, 5.0, 5.0], 2);
+    let mean = conv.aggregate(messages, ints(&[2, 2, 0]), 3);
+    let v: Vec<f32> = mean.into_data().try_to_vec_as().unwrap();
+    assert_eq!(v, vec![5.0, 5.0, 0.0, 0.0, 5.5, 11.0]);
 }
 
 #[test]
@@ -137,7 +145,7 @@ fn message_passing_and_edge_update_are_equivariant_to_node_order() {
         let edge_index = Tensor::<1, Int>::cat(vec![ints(&src), ints(&dst)], 0).reshape([2, 6]);
         let attr = Tensor::<2>::zeros([6, 5], &d);
         let h = conv.forward(t2(&xp, 4), edge_index.clone(), attr.clone());
-        let chi = edges.forward(h.clone(), edge_index, attr);
+        let chi = edges.forward(h.clone(), edge_index, attr, None);
         let h: Vec<f32> = h.into_data().try_to_vec_as().unwrap();
         let chi: Vec<f32> = chi.into_data().try_to_vec_as().unwrap();
         // Read back in the original node order; edges keep their order in `pairs`.
@@ -188,6 +196,8 @@ fn a_tiny_decomposer_overfits_two_graphs() {
     };
     let mut model = MpnnConfig::new()
         .with_input_dim(8)
+        .with_geometry_dim(0)
+        .with_pair_geometry_dim(0)
         .with_hidden(16)
         .with_lang_dim(4)
         .with_edge_hidden(16)

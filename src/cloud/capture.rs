@@ -124,40 +124,47 @@ impl SurfaceModel {
             .collect();
         let keep = farthest_point_sampling(&raw32, config.num_points, &seeds);
 
-        let centre = keep
-            .iter()
-            .fold(Vector3::zeros(), |acc, &i| acc + raw[i].coords)
-            / keep.len() as f64;
-        let scale = keep
-            .iter()
-            .map(|&i| (raw[i].coords - centre).norm())
-            .fold(0.0, f64::max);
-        if !(scale > 0.0 && scale.is_finite()) {
-            return Err(Error::Invalid {
-                path: self.object.source().to_path_buf(),
-                problem: "the sampled cloud has no extent".into(),
-            });
-        }
+        let kept: Vec<[f64; 3]> = keep.iter().map(|&i| raw[i].coords.into()).collect();
+        let (points, centre, scale) = normalize_cloud(&kept).ok_or_else(|| Error::Invalid {
+            path: self.object.source().to_path_buf(),
+            problem: "the sampled cloud has no extent".into(),
+        })?;
         let mut label_part: Vec<usize> = (0..num_parts).collect();
         label_part.shuffle(rng);
         let mut label_of_part = vec![0u32; num_parts];
         for (label, &part) in label_part.iter().enumerate() {
             label_of_part[part] = label as u32;
         }
-        let points = keep
-            .iter()
-            .map(|&i| {
-                let p = (raw[i].coords - centre) / scale;
-                [p.x as f32, p.y as f32, p.z as f32]
-            })
-            .collect();
         let labels = keep.iter().map(|&i| label_of_part[raw_part[i]]).collect();
         Ok(LabeledCloud {
             points,
             labels,
             label_part,
-            centre: centre.into(),
+            centre,
             scale,
         })
     }
+}
+
+/// Centres `points` on their centroid and scales them into the unit sphere, as every capture is; returns the
+/// points, the centre and the scale (object units per cloud unit), or `None` when the points have no extent.
+pub fn normalize_cloud(points: &[[f64; 3]]) -> Option<(Vec<[f32; 3]>, [f64; 3], f64)> {
+    let coords: Vec<Vector3<f64>> = points.iter().map(|&p| Vector3::from(p)).collect();
+    let centre =
+        coords.iter().fold(Vector3::zeros(), |acc, p| acc + p) / coords.len().max(1) as f64;
+    let scale = coords
+        .iter()
+        .map(|p| (p - centre).norm())
+        .fold(0.0, f64::max);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    let normalized = coords
+        .iter()
+        .map(|p| {
+            let q = (p - centre) / scale;
+            [q.x as f32, q.y as f32, q.z as f32]
+        })
+        .collect();
+    Some((normalized, centre.into(), scale))
 }

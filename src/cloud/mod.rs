@@ -4,10 +4,12 @@ mod capture;
 mod fps;
 mod group;
 mod kinematics;
+mod part_geometry;
 mod surface;
 
-pub use capture::{CaptureConfig, LabeledCloud, SurfaceModel};
+pub use capture::{CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud};
 pub use fps::farthest_point_sampling;
 pub use group::{Grouping, GroupingConfig, knn};
 pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
+pub use part_geometry::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, part_geometry};
 pub use surface::SurfaceSampler;

@@ -46,13 +46,6 @@ fn sigmoid(z: f32) -> f32 {
     1.0 / (1.0 + (-z).exp())
 }
 
-fn cosine(a: &[f32], b: &[f32]) -> f32 {
-    let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
-    let na: f32 = a.iter().map(|x| x * x).sum::<f32>().sqrt();
-    let nb: f32 = b.iter().map(|x| x * x).sum::<f32>().sqrt();
-    dot / (na * nb).max(1e-12)
-}
-
 fn ratio((hit, total): (usize, usize)) -> f64 {
     if total == 0 {
         f64::NAN
@@ -76,10 +69,8 @@ impl MetricsAccumulator {
         candidates.dedup();
         for (k, &truth) in sample.node_name_index.iter().enumerate() {
             let x = &prediction.lang[k * dim..(k + 1) * dim];
-            let nearest = candidates.iter().copied().max_by(|&a, &b| {
-                cosine(x, table.embedding(a)).total_cmp(&cosine(x, table.embedding(b)))
-            });
-            self.lang.0 += usize::from(nearest == Some(truth));
+            let (nearest, _) = table.nearest_among(x, Some(&candidates));
+            self.lang.0 += usize::from(nearest == truth);
             self.lang.1 += 1;
         }
         // conf acc over every ordered pair of real parts, at 0.5.

@@ -1,4 +1,7 @@
-//! Evaluation: decoding predictions into kinematic trees.
+//! Evaluation: the paper's metrics, decoding predictions into kinematic trees, and the `eval` command's runs and
+//! tables.
 
 pub mod arborescence;
+pub mod evaluate;
 pub mod metrics;
+pub mod report;

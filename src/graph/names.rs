@@ -110,7 +110,37 @@ impl NameTable {
     }
 
     /// Embedding row `i`: [dim].
+    /// The entry nearest to `x` by cosine, with that cosine; among `candidates` (row indices) when given.
+    pub fn nearest_among(&self, x: &[f32], candidates: Option<&[usize]>) -> (usize, f32) {
+        let all: Vec<usize>;
+        let rows = match candidates {
+            Some(c) => c,
+            None => {
+                all = (0..self.names.len()).collect();
+                &all
+            }
+        };
+        rows.iter()
+            .map(|&r| (r, cosine(x, self.embedding(r))))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0, f32::NAN))
+    }
+
+    /// The name nearest to `x` by cosine over the whole table, and the cosine.
+    pub fn nearest(&self, x: &[f32]) -> (&str, f32) {
+        let (row, similarity) = self.nearest_among(x, None);
+        (self.names.get(row).map_or("", |n| n.as_str()), similarity)
+    }
+
     pub fn embedding(&self, i: usize) -> &[f32] {
         &self.embeddings[i * self.dim..(i + 1) * self.dim]
     }
+}
+
+/// Cosine similarity; 0-length vectors give 0.
+pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
+    let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+    let na: f32 = a.iter().map(|x| x * x).sum::<f32>().sqrt();
+    let nb: f32 = b.iter().map(|x| x * x).sum::<f32>().sqrt();
+    dot / (na * nb).max(1e-12)
 }

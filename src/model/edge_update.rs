@@ -1,5 +1,6 @@
 //! The edge update network: three Linear layers, each followed by BatchNorm and an activation, over
-//! [x_i, x_j, e_ij]. Its output is the joint information vector χ_ij ∈ R⁵.
+//! [x_i, x_j, e_ij] (and, when configured, the pair's geometry g_ij). Its output is the joint information vector
+//! χ_ij ∈ R⁵.
 
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
@@ -20,11 +21,14 @@ pub struct EdgeUpdateConfig {
     pub node_dim: usize,
     #[config(default = 128)]
     pub hidden: usize,
+    /// g_ij's dimension; 0 is the paper's network, over [x_i, x_j, e_ij] alone.
+    #[config(default = 0)]
+    pub pair_dim: usize,
 }
 
 impl EdgeUpdateConfig {
     pub fn init(&self, device: &Device) -> EdgeUpdate {
-        let input = 2 * self.node_dim + JOINT_VECTOR_DIM;
+        let input = 2 * self.node_dim + JOINT_VECTOR_DIM + self.pair_dim;
         EdgeUpdate {
             layers: vec![
                 LinearConfig::new(input, self.hidden).init(device),
@@ -52,15 +56,18 @@ impl EdgeUpdate {
     ///
     /// # Shapes
     /// `x`: [num_nodes, node_dim]; `edge_index`: [2, num_edges] of (i, j); `edge_attr`: [num_edges, 5];
-    /// returns χ: [num_edges, 5].
+    /// `pairs`: [num_edges, pair_dim] when `pair_dim` > 0; returns χ: [num_edges, 5].
     pub fn forward(
         &self,
         x: Tensor<2>,
         edge_index: Tensor<2, Int>,
         edge_attr: Tensor<2>,
+        pairs: Option<Tensor<2>>,
     ) -> Tensor<2> {
         let (i, j) = split_edge_index(edge_index);
-        let mut h = Tensor::cat(vec![x.clone().select(0, i), x.select(0, j), edge_attr], 1);
+        let mut parts = vec![x.clone().select(0, i), x.select(0, j), edge_attr];
+        parts.extend(pairs);
+        let mut h = Tensor::cat(parts, 1);
         let last = self.layers.len() - 1;
         for (k, (layer, norm)) in self.layers.iter().zip(&self.norms).enumerate() {
             h = norm.forward(layer.forward(h));

@@ -9,6 +9,17 @@ use burn::prelude::*;
 use burn::tensor::IndexingUpdateOp;
 use burn::tensor::activation::relu;
 
+/// How the messages arriving at a node combine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Aggregation {
+    /// GINE's (and PyG's default): Σ_j. On the complete candidate graph it grows with the part count, so an
+    /// object with more parts than training showed feeds the update network values it never saw.
+    Sum,
+    /// The sum divided by the in-degree: the same for 3 parts as for 8.
+    Mean,
+}
+
 #[derive(Config, Debug)]
 pub struct GineConvConfig {
     pub input: usize,
@@ -21,6 +32,8 @@ pub struct GineConvConfig {
     pub eps: f64,
     #[config(default = true)]
     pub train_eps: bool,
+    #[config(default = "Aggregation::Sum")]
+    pub aggregation: Aggregation,
 }
 
 impl GineConvConfig {
@@ -32,6 +45,7 @@ impl GineConvConfig {
             nn_bn: BatchNormConfig::new(self.output).init(device),
             nn_second: LinearConfig::new(self.output, self.output).init(device),
             eps: burn::module::Param::from_tensor(eps).set_require_grad(self.train_eps),
+            mean: self.aggregation == Aggregation::Mean,
         }
     }
 }
@@ -44,6 +58,8 @@ pub struct GineConv {
     nn_bn: BatchNorm,
     nn_second: Linear,
     eps: burn::module::Param<Tensor<1>>,
+    /// [`Aggregation::Mean`] when set.
+    mean: bool,
 }
 
 impl GineConv {
@@ -55,7 +71,7 @@ impl GineConv {
         relu(x_source + self.edge_lin.forward(edge_attr))
     }
 
-    /// Sum of the messages arriving at each node (a scatter-add over targets).
+    /// Sum (or mean) of the messages arriving at each node, a scatter-add over targets.
     ///
     /// # Shapes
     /// `messages`: [num_edges, input]; `targets`: [num_edges]; returns [num_nodes, input].
@@ -65,13 +81,24 @@ impl GineConv {
         targets: Tensor<1, Int>,
         num_nodes: usize,
     ) -> Tensor<2> {
-        let [_, d] = messages.dims();
-        Tensor::zeros([num_nodes, d], &messages.device()).select_assign(
+        let [num_edges, d] = messages.dims();
+        let device = messages.device();
+        let sum = Tensor::zeros([num_nodes, d], &device).select_assign(
             0,
-            targets,
+            targets.clone(),
             messages,
             IndexingUpdateOp::Add,
-        )
+        );
+        if !self.mean {
+            return sum;
+        }
+        let degree = Tensor::<2>::zeros([num_nodes, 1], &device).select_assign(
+            0,
+            targets,
+            Tensor::ones([num_edges, 1], &device),
+            IndexingUpdateOp::Add,
+        );
+        sum / degree.clamp_min(1.0)
     }
 
     /// h((1 + ε) · x_i + aggregated_i).

@@ -6,13 +6,17 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use super::edge_update::{EdgeUpdate, EdgeUpdateConfig, JOINT_VECTOR_DIM};
-use super::gine::{GineConv, GineConvConfig};
+use super::gine::{Aggregation, GineConv, GineConvConfig};
 
 #[derive(Config, Debug)]
 pub struct MpnnConfig {
     /// ψ's dimension (the tokenizer's `token_dim`; the paper: 768).
     #[config(default = 256)]
     pub input_dim: usize,
+    /// Part geometry beside ψ ([`crate::cloud::PART_GEOMETRY_DIM`] values: centroid, box, spread, size), or 0
+    /// for the paper's node features, ψ alone.
+    #[config(default = 16)]
+    pub geometry_dim: usize,
     #[config(default = 256)]
     pub hidden: usize,
     /// The name table's dimension (all-MiniLM-L6-v2: 384).
@@ -23,17 +27,31 @@ pub struct MpnnConfig {
     /// T, the number of rounds (the paper's Table 1: 1, 3 and 5).
     #[config(default = 3)]
     pub iterations: usize,
+    /// g_ij beside [x_i, x_j, e_ij] in every edge update ([`crate::cloud::PAIR_GEOMETRY_DIM`] values: centroid
+    /// offset and distances between the two parts), or 0 for the paper's edge network.
+    #[config(default = 5)]
+    pub pair_geometry_dim: usize,
+    /// GINE's sum, or the mean, which carries to objects with more parts than training showed.
+    #[config(default = "Aggregation::Mean")]
+    pub aggregation: Aggregation,
 }
 
 impl MpnnConfig {
     pub fn init(&self, device: &Device) -> Mpnn {
         let rounds = (0..self.iterations.max(1))
             .map(|t| {
-                let input = if t == 0 { self.input_dim } else { self.hidden };
+                let input = if t == 0 {
+                    self.input_dim + self.geometry_dim
+                } else {
+                    self.hidden
+                };
                 MpnnRound {
-                    conv: GineConvConfig::new(input, self.hidden).init(device),
+                    conv: GineConvConfig::new(input, self.hidden)
+                        .with_aggregation(self.aggregation)
+                        .init(device),
                     edge: EdgeUpdateConfig::new(self.hidden)
                         .with_hidden(self.edge_hidden)
+                        .with_pair_dim(self.pair_geometry_dim)
                         .init(device),
                 }
             })
@@ -74,14 +92,27 @@ impl Mpnn {
     /// Edge features start as zeros: connectivity is unknown at inference.
     ///
     /// # Shapes
-    /// `psi`: [num_nodes, input_dim]; `edge_index`: [2, num_edges] of (candidate parent, candidate child).
+    /// `psi`: [num_nodes, input_dim + geometry_dim], ψ then the part geometry; `edge_index`: [2, num_edges] of (candidate parent, candidate child).
     pub fn forward(&self, psi: Tensor<2>, edge_index: Tensor<2, Int>) -> MpnnOutput {
+        self.forward_with_pairs(psi, edge_index, None)
+    }
+
+    /// [`forward`](Self::forward) with the pair geometry g_ij ([num_edges, pair_geometry_dim]) that a model
+    /// configured with `pair_geometry_dim` > 0 takes.
+    pub fn forward_with_pairs(
+        &self,
+        psi: Tensor<2>,
+        edge_index: Tensor<2, Int>,
+        pairs: Option<Tensor<2>>,
+    ) -> MpnnOutput {
         let [_, num_edges] = edge_index.dims();
         let mut x = psi;
         let mut e = Tensor::<2>::zeros([num_edges, JOINT_VECTOR_DIM], &x.device());
         for round in &self.rounds {
             x = relu(round.conv.forward(x, edge_index.clone(), e.clone())); // [num_nodes, hidden]
-            e = round.edge.forward(x.clone(), edge_index.clone(), e); // [num_edges, 5]
+            e = round
+                .edge
+                .forward(x.clone(), edge_index.clone(), e, pairs.clone()); // [num_edges, 5]
         }
         MpnnOutput {
             lang: self.lang_head.forward(x),

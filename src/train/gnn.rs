@@ -7,6 +7,8 @@ use burn::data::dataloader::DataLoaderBuilder;
 use burn::data::dataloader::batcher::Batcher;
 use burn::data::dataset::{Dataset, DatasetError};
 use burn::optim::AdamConfig;
+use burn::optim::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
+use burn::optim::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
 use burn::prelude::*;
 use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
@@ -15,6 +17,7 @@ use super::embeddings::PartEmbeddings;
 use super::learner::{latest_checkpoint, resume_and_render};
 use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
+use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, part_geometry};
 use crate::error::Error;
 use crate::eval::metrics::{DecompositionMetrics, MetricsAccumulator, ObjectPrediction};
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
@@ -30,22 +33,101 @@ pub struct GnnTrainingConfig {
     pub optimizer: AdamConfig,
     #[config(default = "LossWeights::new()")]
     pub weights: LossWeights,
-    #[config(default = 20)]
+    #[config(default = 60)]
     pub num_epochs: usize,
     #[config(default = 32)]
     pub batch_size: usize,
     #[config(default = 1e-3)]
     pub learning_rate: f64,
+    /// Anneal the learning rate to zero along a cosine over the whole run, rather than hold it: the last
+    /// epochs then settle instead of jumping between minima.
+    #[config(default = true)]
+    pub cosine_decay: bool,
     #[config(default = 0)]
     pub seed: u64,
 }
 
-/// A graph sample with its cached ψ.
+/// Which geometric inputs a model takes beside ψ, read from its config.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Features {
+    /// The part geometry after ψ in every node's features.
+    pub part: bool,
+    /// The pair geometry g_ij in every edge update.
+    pub pairs: bool,
+}
+
+impl Features {
+    /// From `gnn.model.geometry_dim` and `gnn.model.pair_geometry_dim`, each 0 or the one supported size.
+    pub fn of(model: &MpnnConfig) -> std::result::Result<Self, String> {
+        let flag = |name: &str, value: usize, size: usize| match value {
+            0 => Ok(false),
+            v if v == size => Ok(true),
+            other => Err(format!(
+                "gnn.model.{name} is {other}; it must be 0 or {size}"
+            )),
+        };
+        Ok(Self {
+            part: flag("geometry_dim", model.geometry_dim, PART_GEOMETRY_DIM)?,
+            pairs: flag(
+                "pair_geometry_dim",
+                model.pair_geometry_dim,
+                PAIR_GEOMETRY_DIM,
+            )?,
+        })
+    }
+}
+
+/// A graph sample with its model inputs.
 #[derive(Debug, Clone)]
 pub struct PartSample {
     pub sample: GraphSample,
-    /// [num_nodes, dim].
+    /// [num_nodes, dim]: ψ, then the part geometry when the model takes it.
     pub psi: Vec<f32>,
+    /// [num_edges, PAIR_GEOMETRY_DIM] in the sample's pair order, or empty when the model takes none.
+    pub pairs: Vec<f32>,
+}
+
+impl PartSample {
+    /// The inputs `features` asks for, from a sample and its cached ψ.
+    pub fn new(sample: GraphSample, psi: &[f32], features: Features) -> Self {
+        let (psi, pairs) = cloud_features(
+            &sample.points,
+            &sample.labels,
+            sample.num_nodes,
+            psi,
+            features,
+        );
+        Self { sample, psi, pairs }
+    }
+}
+
+/// Node features and pair geometry of a cloud (unit sphere, labels in 0..num_nodes) with ψ ([num_nodes, dim]).
+pub fn cloud_features(
+    points: &[[f32; 3]],
+    labels: &[u32],
+    num_nodes: usize,
+    psi: &[f32],
+    features: Features,
+) -> (Vec<f32>, Vec<f32>) {
+    let pairs = if features.pairs {
+        pair_geometry(points, labels, num_nodes)
+    } else {
+        Vec::new()
+    };
+    if !features.part {
+        return (psi.to_vec(), pairs);
+    }
+    let dim = psi.len() / num_nodes.max(1);
+    let geo = part_geometry(points, labels, num_nodes);
+    let nodes = (0..num_nodes)
+        .flat_map(|k| {
+            psi[k * dim..(k + 1) * dim]
+                .iter()
+                .chain(&geo[k * PART_GEOMETRY_DIM..(k + 1) * PART_GEOMETRY_DIM])
+                .copied()
+        })
+        .collect();
+    (nodes, pairs)
 }
 
 #[derive(Debug, Clone, Default)]
@@ -54,15 +136,12 @@ pub struct PartDataset {
 }
 
 impl PartDataset {
-    pub fn new(data: &GraphDataset, psi: &PartEmbeddings) -> Self {
+    pub fn new(data: &GraphDataset, psi: &PartEmbeddings, features: Features) -> Self {
         let items = data
             .samples
             .iter()
             .enumerate()
-            .map(|(i, s)| PartSample {
-                sample: s.clone(),
-                psi: psi.sample(i).to_vec(),
-            })
+            .map(|(i, s)| PartSample::new(s.clone(), psi.sample(i), features))
             .collect();
         Self { items }
     }
@@ -82,6 +161,8 @@ pub struct DecomposerBatch {
     pub graph: GraphBatch,
     /// [num_nodes, dim].
     pub psi: Tensor<2>,
+    /// [num_edges, PAIR_GEOMETRY_DIM], when the samples carry it.
+    pub pairs: Option<Tensor<2>>,
 }
 
 #[derive(Debug, Clone)]
@@ -103,12 +184,17 @@ impl Batcher<PartSample, DecomposerBatch> for DecomposerBatcher {
     fn batch(&self, items: Vec<PartSample>, device: &Device) -> DecomposerBatch {
         let nodes: usize = items.iter().map(|i| i.sample.num_nodes).sum();
         let psi: Vec<f32> = items.iter().flat_map(|i| i.psi.iter().copied()).collect();
+        let pairs: Vec<f32> = items.iter().flat_map(|i| i.pairs.iter().copied()).collect();
         let graph = self
             .graphs
             .batch(items.into_iter().map(|i| i.sample).collect(), device);
+        let edges = graph.edge_index.dims()[1];
+        let pairs = (!pairs.is_empty())
+            .then(|| Tensor::from_data(TensorData::new(pairs, [edges, PAIR_GEOMETRY_DIM]), device));
         DecomposerBatch {
             graph,
             psi: Tensor::from_data(TensorData::new(psi, [nodes, self.dim]), device),
+            pairs,
         }
     }
 }
@@ -190,12 +276,12 @@ pub fn loss_targets(batch: &GraphBatch) -> LossTargets {
 
 /// The loss weights travel with the model so that a train step, which sees only its batch, can read them.
 #[derive(Module, Debug)]
-pub struct Decomposer {
+pub struct GnnModel {
     pub mpnn: Mpnn,
     weights: [f64; 4],
 }
 
-impl Decomposer {
+impl GnnModel {
     pub fn new(mpnn: Mpnn, weights: &LossWeights) -> Self {
         Self {
             mpnn,
@@ -209,9 +295,11 @@ impl Decomposer {
     }
 
     fn step_output(&self, batch: &DecomposerBatch) -> GnnStepOutput {
-        let out = self
-            .mpnn
-            .forward(batch.psi.clone(), batch.graph.edge_index.clone());
+        let out = self.mpnn.forward_with_pairs(
+            batch.psi.clone(),
+            batch.graph.edge_index.clone(),
+            batch.pairs.clone(),
+        );
         let [lang, conf, joint_type, state] = self.weights;
         let weights = LossWeights::new()
             .with_lang(lang)
@@ -230,7 +318,7 @@ impl Decomposer {
     }
 }
 
-impl TrainStep for Decomposer {
+impl TrainStep for GnnModel {
     type Input = DecomposerBatch;
     type Output = GnnStepOutput;
     fn step(&self, batch: DecomposerBatch) -> TrainOutput<GnnStepOutput> {
@@ -239,7 +327,7 @@ impl TrainStep for Decomposer {
     }
 }
 
-impl InferenceStep for Decomposer {
+impl InferenceStep for GnnModel {
     type Input = DecomposerBatch;
     type Output = GnnStepOutput;
     fn step(&self, batch: DecomposerBatch) -> GnnStepOutput {
@@ -258,11 +346,11 @@ pub fn train_gnn(
     config: &GnnTrainingConfig,
     device: &Device,
     resume: bool,
-) -> crate::Result<Decomposer> {
+) -> crate::Result<GnnModel> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_atomic(&dir.join("config.json"), config.to_string().as_bytes())?;
     device.seed(config.seed);
-    let batcher = DecomposerBatcher::new(table, config.model.input_dim);
+    let batcher = DecomposerBatcher::new(table, config.model.input_dim + config.model.geometry_dim);
     let loader_train = DataLoaderBuilder::new(batcher.clone())
         .batch_size(config.batch_size)
         .shuffle(config.seed)
@@ -285,15 +373,22 @@ pub fn train_gnn(
         .summary();
     let checkpoint = if resume { latest_checkpoint(dir) } else { None };
     let training = resume_and_render(training, checkpoint);
-    let model = Decomposer::new(
+    let model = GnnModel::new(
         config.model.init(&device.clone().autodiff()),
         &config.weights,
     );
-    let result = training.launch(Learner::new(
-        model,
-        config.optimizer.init(),
-        config.learning_rate,
-    ));
+    let steps = config.num_epochs * train.items.len().div_ceil(config.batch_size.max(1));
+    let scheduler: ModuleLrScheduler = if config.cosine_decay {
+        CosineAnnealingLrSchedulerConfig::new(config.learning_rate, steps.max(1))
+            .init()
+            .map_err(|problem| Error::Invalid {
+                path: dir.join("config.json"),
+                problem: format!("learning-rate schedule: {problem}"),
+            })?
+    } else {
+        config.learning_rate.into()
+    };
+    let result = training.launch(Learner::new(model, config.optimizer.init(), scheduler));
     let path = dir.join(GNN_FILE);
     save_module_atomic(result.model, &path)?;
     load_gnn(&path, config, device)
@@ -304,9 +399,9 @@ pub fn load_gnn(
     path: &Path,
     config: &GnnTrainingConfig,
     device: &Device,
-) -> crate::Result<Decomposer> {
+) -> crate::Result<GnnModel> {
     load_module_checked(
-        Decomposer::new(config.model.init(device), &config.weights),
+        GnnModel::new(config.model.init(device), &config.weights),
         path,
         "GNN",
     )
@@ -314,7 +409,7 @@ pub fn load_gnn(
 
 /// The paper's metrics of `model` on `data`.
 pub fn evaluate_gnn(
-    model: &Decomposer,
+    model: &GnnModel,
     data: &PartDataset,
     table: Arc<NameTable>,
     device: &Device,
@@ -323,9 +418,10 @@ pub fn evaluate_gnn(
     let mut acc = MetricsAccumulator::default();
     for chunk in data.items.chunks(32) {
         let batch = batcher.batch(chunk.to_vec(), device);
-        let out = model
-            .mpnn
-            .forward(batch.psi, batch.graph.edge_index.clone());
+        let out =
+            model
+                .mpnn
+                .forward_with_pairs(batch.psi, batch.graph.edge_index.clone(), batch.pairs);
         let lang: Vec<f32> = out.lang.into_data().try_to_vec_as().unwrap_or_default();
         let chi: Vec<f32> = out.chi.into_data().try_to_vec_as().unwrap_or_default();
         let (mut node, mut edge) = (0usize, 0usize);

@@ -9,26 +9,31 @@ use super::dvae::{
     load_tokenizer, pretrain_tokenizer, tokenizer_dir,
 };
 use super::embeddings::{PartEmbeddings, cache_key, cached_part_embeddings};
-use super::gnn::{GNN_FILE, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn};
-use crate::asset::object_dirs;
-use crate::asset::synthetic::{Category, write_dataset};
+use super::gnn::{
+    Features, GNN_FILE, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn,
+};
+use crate::asset::synthetic::{Category, instance_id, write_dataset};
+use crate::asset::{load_object, object_dirs};
 use crate::atomic::write_atomic;
 use crate::error::Error;
 use crate::eval::metrics::DecompositionMetrics;
-use crate::graph::DatasetConfig;
 use crate::graph::NameTable;
+use crate::graph::{DatasetConfig, category_key};
 use crate::graph::{GraphDataset, SplitDatasets};
 use crate::model::dvae::DiscreteVae;
 use crate::model::pooling::PoolingConfig;
 use std::sync::Arc;
+
+/// The run's copy of its name table.
+pub const NAMES_FILE: &str = "names.json";
 
 /// The configuration `train` runs with no arguments; the same text is `configs/default.json`.
 pub const DEFAULT_CONFIG: &str = include_str!("../../configs/default.json");
 
 #[derive(Config, Debug)]
 pub struct GenerateConfig {
-    /// Synthetic instances per category, written into the data root when it holds no objects.
-    #[config(default = 100)]
+    /// Synthetic instances per category written into the data root (missing ones only).
+    #[config(default = 300)]
     pub instances: usize,
     #[config(default = 0)]
     pub seed: u64,
@@ -41,13 +46,19 @@ pub struct RunConfig {
     pub run_dir: String,
     #[config(default = "GenerateConfig::new()")]
     pub generate: GenerateConfig,
-    /// The tokenizer's clouds: K poses per training instance (the paper: 10).
-    #[config(default = "DatasetConfig::new()")]
+    /// The tokenizer's clouds: K poses per training instance (the paper: 10; the default's 3 over 300 instances
+    /// gives about as many clouds, from three times the shapes).
+    #[config(default = "DatasetConfig::new().with_poses_per_instance(3)")]
     pub tokenizer_data: DatasetConfig,
     #[config(default = "TokenizerTrainingConfig::new()")]
     pub tokenizer: TokenizerTrainingConfig,
-    /// The samples whose part embeddings ψ are cached for the GNN (the paper: 100 poses per instance).
-    #[config(default = "DatasetConfig::new().with_poses_per_instance(20)")]
+    /// Another run folder whose tokenizer this run copies instead of pretraining its own (the per-category runs
+    /// share the default run's). Its `tokenizer.model` must match this config's.
+    #[config(default = "None")]
+    pub tokenizer_run: Option<String>,
+    /// The samples whose part embeddings ψ are cached for the GNN (the paper: 100 poses per instance; more
+    /// instances helped more than more poses of each).
+    #[config(default = "DatasetConfig::new().with_poses_per_instance(10)")]
     pub parts_data: DatasetConfig,
     #[config(default = "PoolingConfig::new()")]
     pub pooling: PoolingConfig,
@@ -75,29 +86,51 @@ impl RunConfig {
     }
 }
 
-/// Generates the synthetic categories named in the data config into its root when the root holds no object.
+/// Makes sure the data root holds what the data config asks for: each category the generator knows gets its
+/// `generate.instances` synthetic instances (missing ones are written; existing ones are left as they are), and
+/// any other category must already have objects there.
 pub fn ensure_data(data: &DatasetConfig, generate: &GenerateConfig) -> crate::Result<()> {
     let root = Path::new(&data.root);
-    if root.is_dir() && !object_dirs(root)?.is_empty() {
-        return Ok(());
+    let wanted: Vec<String> = if data.categories.is_empty() {
+        Category::ALL.iter().map(|c| c.name().to_string()).collect()
+    } else {
+        data.categories.clone()
+    };
+    let mut synthetic = Vec::new();
+    for name in &wanted {
+        match Category::parse(name) {
+            Some(category) => synthetic.push(category),
+            None => {
+                let present = root.is_dir()
+                    && object_dirs(root)?.iter().any(|dir| {
+                        load_object(dir)
+                            .is_ok_and(|o| category_key(o.category()) == category_key(name))
+                    });
+                if !present {
+                    return Err(Error::Invalid {
+                        path: root.to_path_buf(),
+                        problem: format!(
+                            "no objects of `{name}`, and it is not a category the generator knows"
+                        ),
+                    });
+                }
+            }
+        }
     }
-    let categories = data
-        .categories
+    let missing = synthetic
         .iter()
-        .map(|c| {
-            Category::parse(c).ok_or_else(|| Error::Invalid {
-                path: root.to_path_buf(),
-                problem: format!("no objects, and `{c}` is not a category the generator knows"),
-            })
-        })
-        .collect::<crate::Result<Vec<_>>>()?;
-    println!(
-        "generating {} instances of {:?} into {}",
-        generate.instances,
-        data.categories,
-        root.display()
-    );
-    write_dataset(root, &categories, generate.instances, generate.seed)?;
+        .flat_map(|&c| (0..generate.instances).map(move |i| instance_id(c, i, generate.seed)))
+        .filter(|id| !root.join(id).join("mobility.urdf").exists())
+        .count();
+    if missing > 0 {
+        println!(
+            "generating {missing} synthetic objects ({} per category of {:?}) into {}",
+            generate.instances,
+            synthetic.iter().map(|c| c.name()).collect::<Vec<_>>(),
+            root.display()
+        );
+        write_dataset(root, &synthetic, generate.instances, generate.seed)?;
+    }
     Ok(())
 }
 
@@ -109,7 +142,17 @@ pub fn ensure_tokenizer(
 ) -> crate::Result<(DiscreteVae, TokenizerReport)> {
     let dir = tokenizer_dir(&config.run_dir());
     let path = dir.join(TOKENIZER_FILE);
-    if path.exists() && !resume {
+    if let Some(other) = &config.tokenizer_run
+        && !path.exists()
+    {
+        let source = tokenizer_dir(Path::new(other));
+        for file in [TOKENIZER_FILE, REPORT_FILE, "config.json"] {
+            let from = source.join(file);
+            let bytes = std::fs::read(&from).map_err(|e| Error::io(&from, e))?;
+            write_atomic(&dir.join(file), &bytes)?;
+        }
+    }
+    if path.exists() && (!resume || config.tokenizer_run.is_some()) {
         let model = load_tokenizer(&path, &config.tokenizer.model, device)?;
         let report_path = dir.join(REPORT_FILE);
         let report =
@@ -187,36 +230,63 @@ pub fn ensure_gnn(
     device: &Device,
     resume: bool,
 ) -> crate::Result<DecompositionMetrics> {
-    if config.gnn.model.input_dim != config.tokenizer.model.token_dim {
+    let metrics = ensure_gnn_in(
+        config,
+        &config.gnn,
+        &config.run_dir().join("gnn"),
+        parts,
+        device,
+        resume,
+    )?;
+    let json = serde_json::to_string_pretty(&metrics).unwrap_or_default();
+    write_atomic(&config.run_dir().join("metrics.json"), json.as_bytes())?;
+    Ok(metrics)
+}
+
+/// The geometric inputs `gnn` asks for; an unsupported size is an error naming the run's config.
+pub fn features_of(config: &RunConfig, gnn: &GnnTrainingConfig) -> crate::Result<Features> {
+    Features::of(&gnn.model).map_err(|problem| Error::Invalid {
+        path: config.run_dir().join("config.json"),
+        problem,
+    })
+}
+
+/// [`ensure_gnn`] for the GNN config `gnn` in the folder `dir` (its own `metrics.json` too): the ablations train
+/// several GNNs over one run's ψ.
+pub fn ensure_gnn_in(
+    config: &RunConfig,
+    gnn: &GnnTrainingConfig,
+    dir: &Path,
+    parts: &PartData,
+    device: &Device,
+    resume: bool,
+) -> crate::Result<DecompositionMetrics> {
+    if gnn.model.input_dim != config.tokenizer.model.token_dim {
         return Err(Error::Invalid {
             path: config.run_dir().join("config.json"),
             problem: format!(
                 "gnn.model.input_dim is {} but the tokenizer's token_dim is {}",
-                config.gnn.model.input_dim, config.tokenizer.model.token_dim
+                gnn.model.input_dim, config.tokenizer.model.token_dim
             ),
         });
     }
-    let table = Arc::new(NameTable::load(Path::new(&config.parts_data.name_table))?);
-    let dir = config.run_dir().join("gnn");
-    let train = PartDataset::new(&parts.splits.train, &parts.train);
-    let valid = PartDataset::new(&parts.splits.valid, &parts.valid);
-    let test = PartDataset::new(&parts.splits.test, &parts.test);
+    let features = features_of(config, gnn)?;
+    let table_path = Path::new(&config.parts_data.name_table);
+    let table = Arc::new(NameTable::load(table_path)?);
+    // The run keeps its own copy of the name table, so that it loads from anywhere.
+    let names = std::fs::read(table_path).map_err(|e| Error::io(table_path, e))?;
+    write_atomic(&config.run_dir().join(NAMES_FILE), &names)?;
+    let train = PartDataset::new(&parts.splits.train, &parts.train, features);
+    let valid = PartDataset::new(&parts.splits.valid, &parts.valid, features);
+    let test = PartDataset::new(&parts.splits.test, &parts.test, features);
     let path = dir.join(GNN_FILE);
     let model = if path.exists() && !resume {
-        load_gnn(&path, &config.gnn, device)?
+        load_gnn(&path, gnn, device)?
     } else {
-        train_gnn(
-            &dir,
-            &train,
-            &valid,
-            table.clone(),
-            &config.gnn,
-            device,
-            resume,
-        )?
+        train_gnn(dir, &train, &valid, table.clone(), gnn, device, resume)?
     };
     let metrics = evaluate_gnn(&model, &test, table, device);
     let json = serde_json::to_string_pretty(&metrics).unwrap_or_default();
-    write_atomic(&config.run_dir().join("metrics.json"), json.as_bytes())?;
+    write_atomic(&dir.join("metrics.json"), json.as_bytes())?;
     Ok(metrics)
 }

@@ -91,9 +91,14 @@ impl std::fmt::Display for Category {
     }
 }
 
-/// Instance `index` of `category` for `seed`: the folder name is `<category>_<seed>_<index>`.
+/// The folder name of instance `index` of `category` for `seed`: `<category>_<seed>_<index>`.
+pub fn instance_id(category: Category, index: usize, seed: u64) -> String {
+    format!("{}_{seed}_{index:04}", category.name())
+}
+
+/// Instance `index` of `category` for `seed`, in the folder [`instance_id`] names.
 pub fn generate(category: Category, index: usize, seed: u64) -> SyntheticObject {
-    let id = format!("{}_{seed}_{index:04}", category.name());
+    let id = instance_id(category, index, seed);
     let mut rng = StdRng::seed_from_u64(stable_hash(&[
         &seed.to_le_bytes(),
         category.name().as_bytes(),

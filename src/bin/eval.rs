@@ -1,0 +1,111 @@
+//! `eval`: a trained run on its test split or on another data folder (`--run`, `--data`), or the paper's ablations
+//! (`--ablation iterations` for Table 1, `--ablation categories` for Table 3). Markdown goes to stdout and to a
+//! file beside the results; `--json` writes one object per row.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use artigraph::atomic::write_atomic;
+use artigraph::device::DeviceChoice;
+use artigraph::eval::evaluate::{
+    ablation_categories, ablation_iterations, evaluate_data, evaluate_run,
+};
+use artigraph::eval::report::{ReportRow, rows_json, table1_markdown, table3_markdown};
+use artigraph::train::run::RunConfig;
+use clap::{Parser, ValueEnum};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Ablation {
+    /// Table 1: T = 1, 3, 5 on one shared tokenizer.
+    Iterations,
+    /// Table 3: per-category training on the six categories of the paper's Appendix C.
+    Categories,
+}
+
+#[derive(Debug, Parser)]
+#[command(about = "Evaluate a trained run, or run the paper's ablations")]
+struct Args {
+    /// A run folder written by `train` (holds config.json, tokenizer/, gnn/).
+    #[arg(long, default_value = "checkpoints/default")]
+    run: PathBuf,
+    /// Evaluate on every object of this folder (for example ../shared/partnet-mobility) instead of the run's
+    /// test split.
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Joint states drawn per object with `--data`.
+    #[arg(long, default_value_t = 10)]
+    poses: usize,
+    #[arg(long, value_enum)]
+    ablation: Option<Ablation>,
+    /// The base config of an ablation; without it, the embedded configs/default.json.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Where `--ablation categories` looks for `<category>.json`.
+    #[arg(long, default_value = "configs")]
+    configs: PathBuf,
+    /// T values of `--ablation iterations`.
+    #[arg(long, value_delimiter = ',', default_value = "1,3,5")]
+    iterations: Vec<usize>,
+    #[arg(long, value_enum, default_value = "ndarray")]
+    device: DeviceChoice,
+    /// Also write the rows as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let device = args.device.device();
+    let base = || -> Result<RunConfig> {
+        Ok(match &args.config {
+            Some(path) => RunConfig::load(path)?,
+            None => RunConfig::embedded(),
+        })
+    };
+    let (rows, markdown, file): (Vec<ReportRow>, String, PathBuf) = match args.ablation {
+        Some(Ablation::Iterations) => {
+            let config = base()?;
+            let rows = ablation_iterations(&config, &args.iterations, &device)?;
+            let md = table1_markdown("T", &rows);
+            (
+                rows,
+                md,
+                config.run_dir().join("ablation").join("iterations.md"),
+            )
+        }
+        Some(Ablation::Categories) => {
+            let config = base()?;
+            let rows = ablation_categories(&config, &args.configs, &device)?;
+            let md = table3_markdown(&rows);
+            (
+                rows,
+                md,
+                config.run_dir().join("ablation").join("categories.md"),
+            )
+        }
+        None => match &args.data {
+            Some(data) => {
+                let result = evaluate_data(&args.run, data, args.poses, &device)?;
+                let mut md = table1_markdown("data", &result.rows);
+                if !result.skipped.is_empty() {
+                    md.push_str(&format!("\nskipped {} objects:\n", result.skipped.len()));
+                    for s in &result.skipped {
+                        md.push_str(&format!("- {}: {}\n", s.path.display(), s.reason));
+                    }
+                }
+                (result.rows, md, args.run.join("eval-data.md"))
+            }
+            None => {
+                let row = evaluate_run(&args.run, &device)?;
+                let md = table1_markdown("run", std::slice::from_ref(&row));
+                (vec![row], md, args.run.join("eval.md"))
+            }
+        },
+    };
+    print!("{markdown}");
+    write_atomic(&file, markdown.as_bytes())?;
+    if let Some(json) = &args.json {
+        write_atomic(json, rows_json(&rows).as_bytes())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,338 @@
+//! The trained pipeline as one value for other Rust code: a labeled cloud in, part names and a kinematic tree out.
+//!
+//! ```no_run
+//! use artigraph::{Decomposer, PartCloud};
+//! use artigraph::device::DeviceChoice;
+//!
+//! # fn main() -> artigraph::Result<()> {
+//! let device = DeviceChoice::Ndarray.device();
+//! let decomposer = Decomposer::load("checkpoints/default", &device)?;
+//! // Two boxes side by side, labelled 7 and 9 (labels are any integers, one per part).
+//! let mut cloud = PartCloud::default();
+//! for i in 0..512 {
+//!     let t = i as f32 / 512.0;
+//!     cloud.push([t, (t * 37.0).sin() * 0.2, (t * 91.0).cos() * 0.2], 7);
+//!     cloud.push([t + 1.2, (t * 53.0).sin() * 0.2, (t * 17.0).cos() * 0.2], 9);
+//! }
+//! cloud.set_range(7, 9, [0.0, 0.4]);
+//! let result = decomposer.decompose(&cloud)?;
+//! for joint in &result.joints {
+//!     println!("{} -> {}: {:?} at {:.2}", joint.parent, joint.child, joint.joint_type, joint.state);
+//! }
+//! # Ok(())
+//! # }
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+use burn::tensor::activation::{sigmoid, softmax};
+
+use crate::cloud::{PAIR_GEOMETRY_DIM, farthest_point_sampling, normalize_cloud};
+use crate::error::{Error, Result};
+use crate::eval::arborescence::max_spanning_arborescence;
+use crate::graph::{JointType, NameTable};
+use crate::model::dvae::DiscreteVae;
+use crate::model::edge_update::{CONF, STATE, TYPE};
+use crate::model::mpnn::Mpnn;
+use crate::model::pooling::ChamferPooling;
+use crate::train::dvae::{TOKENIZER_FILE, load_tokenizer, tokenizer_dir};
+use crate::train::embeddings::{cloud_tensor, labels_tensor, members_tensor};
+use crate::train::gnn::{Features, GNN_FILE, cloud_features, load_gnn};
+use crate::train::run::{NAMES_FILE, RunConfig};
+use crate::train::tokens::{GroupedCloud, grouped_tensors};
+
+/// Points with one part label each, in object units (metres for synthetic objects). Labels are arbitrary
+/// integers; the output names parts by them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PartCloud {
+    pub points: Vec<[f32; 3]>,
+    pub labels: Vec<u32>,
+    /// Known joint ranges: (parent label, child label, [lower, upper]) in radians or object units.
+    pub ranges: Vec<(u32, u32, [f32; 2])>,
+}
+
+impl PartCloud {
+    pub fn push(&mut self, point: [f32; 3], label: u32) {
+        self.points.push(point);
+        self.labels.push(label);
+    }
+
+    /// Declares the range of the joint from `parent` to `child`, so that its state is also given in radians
+    /// or object units.
+    pub fn set_range(&mut self, parent: u32, child: u32, range: [f32; 2]) {
+        self.ranges.push((parent, child, range));
+    }
+}
+
+/// One part of the answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Part {
+    pub label: u32,
+    /// The predicted language embedding X.
+    pub embedding: Vec<f32>,
+    /// The name-table entry nearest to `embedding` by cosine, and that cosine.
+    pub name: String,
+    pub name_similarity: f32,
+}
+
+/// One decoded joint: an edge of the maximum spanning arborescence of the confidences.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub parent: u32,
+    pub child: u32,
+    /// σ(connectivity logit).
+    pub confidence: f32,
+    pub joint_type: JointType,
+    /// Softmax probability of `joint_type`.
+    pub type_probability: f32,
+    /// State within the range of motion, in [0, 1].
+    pub state: f32,
+    /// The state in radians (revolute) or object units (prismatic), when the range was given.
+    pub value: Option<f32>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decomposition {
+    /// In increasing label order.
+    pub parts: Vec<Part>,
+    pub joints: Vec<Joint>,
+    /// The part with no parent, the tree's root.
+    pub root: Option<u32>,
+}
+
+/// A trained run, loaded: tokenizer, pooling, message passing and the name table.
+#[derive(Debug)]
+pub struct Decomposer {
+    config: RunConfig,
+    tokenizer: DiscreteVae,
+    pooling: ChamferPooling,
+    mpnn: Mpnn,
+    names: NameTable,
+    device: Device,
+}
+
+impl Decomposer {
+    /// Loads `<run_dir>/config.json`, the tokenizer and the GNN checkpoints and the run's name table. A checkpoint
+    /// that does not fit the config is an error naming the file.
+    pub fn load(run_dir: impl AsRef<Path>, device: &Device) -> Result<Self> {
+        let run_dir = run_dir.as_ref();
+        let config = RunConfig::load(&run_dir.join("config.json"))?;
+        let tokenizer = load_tokenizer(
+            &tokenizer_dir(run_dir).join(TOKENIZER_FILE),
+            &config.tokenizer.model,
+            device,
+        )?;
+        let gnn = load_gnn(&run_dir.join("gnn").join(GNN_FILE), &config.gnn, device)?;
+        let own_names = run_dir.join(NAMES_FILE);
+        let names_path = if own_names.exists() {
+            own_names
+        } else {
+            PathBuf::from(&config.parts_data.name_table)
+        };
+        let names = NameTable::load(&names_path)?;
+        if names.dim() != config.gnn.model.lang_dim {
+            return Err(Error::Invalid {
+                path: names_path,
+                problem: format!(
+                    "name embeddings have dimension {} but the GNN's language head gives {}",
+                    names.dim(),
+                    config.gnn.model.lang_dim
+                ),
+            });
+        }
+        Ok(Self {
+            pooling: config.pooling.init(),
+            tokenizer,
+            mpnn: gnn.mpnn,
+            names,
+            device: device.clone(),
+            config,
+        })
+    }
+
+    pub fn config(&self) -> &RunConfig {
+        &self.config
+    }
+
+    /// Names the parts of `cloud` and decodes its kinematic tree. Clouds larger than the model's point count are
+    /// thinned by farthest-point sampling, keeping a point of every part; every point must be finite.
+    pub fn decompose(&self, cloud: &PartCloud) -> Result<Decomposition> {
+        let input = Path::new("<PartCloud>");
+        let invalid = |problem: String| Error::Invalid {
+            path: input.to_path_buf(),
+            problem,
+        };
+        if cloud.points.len() != cloud.labels.len() {
+            return Err(invalid(format!(
+                "{} points but {} labels",
+                cloud.points.len(),
+                cloud.labels.len()
+            )));
+        }
+        if let Some(i) = cloud
+            .points
+            .iter()
+            .position(|p| p.iter().any(|v| !v.is_finite()))
+        {
+            return Err(invalid(format!(
+                "point {i} is not finite: {:?}",
+                cloud.points[i]
+            )));
+        }
+        let grouping = &self.config.tokenizer.model.grouping;
+        let needed = grouping.num_groups.max(grouping.group_size);
+        if cloud.points.len() < needed {
+            return Err(invalid(format!(
+                "{} points; the tokenizer needs at least {needed}",
+                cloud.points.len()
+            )));
+        }
+        let mut part_labels = cloud.labels.clone();
+        part_labels.sort_unstable();
+        part_labels.dedup();
+        let num_parts = part_labels.len();
+        let dense: Vec<u32> = cloud
+            .labels
+            .iter()
+            .map(|l| part_labels.partition_point(|p| p < l) as u32)
+            .collect();
+
+        // Thin to the model's point count, one FPS seed per part.
+        let num_points = self.config.parts_data.capture.num_points;
+        let (points, labels) = if cloud.points.len() > num_points && num_points >= num_parts {
+            let seeds: Vec<usize> = (0..num_parts as u32)
+                .filter_map(|k| dense.iter().position(|&l| l == k))
+                .collect();
+            let keep = farthest_point_sampling(&cloud.points, num_points, &seeds);
+            (
+                keep.iter().map(|&i| cloud.points[i]).collect::<Vec<_>>(),
+                keep.iter().map(|&i| dense[i]).collect::<Vec<_>>(),
+            )
+        } else {
+            (cloud.points.clone(), dense)
+        };
+        let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(f64::from)).collect();
+        let (points, _, _) = normalize_cloud(&wide)
+            .ok_or_else(|| invalid("the cloud has no extent: all points coincide".into()))?;
+
+        let psi = self.part_embeddings(&points, &labels, num_parts);
+        let wanted = Features::of(&self.config.gnn.model).map_err(invalid)?;
+        let (features, pair_features) = cloud_features(&points, &labels, num_parts, &psi, wanted);
+        let dim = features.len() / num_parts;
+        let pairs: Vec<[u32; 2]> = (0..num_parts as u32)
+            .flat_map(|i| {
+                (0..num_parts as u32)
+                    .filter(move |&j| j != i)
+                    .map(move |j| [i, j])
+            })
+            .collect();
+        let edges = pairs.len();
+        let edge_index: Vec<i64> = pairs
+            .iter()
+            .map(|p| p[0] as i64)
+            .chain(pairs.iter().map(|p| p[1] as i64))
+            .collect();
+        let pair_tensor = (!pair_features.is_empty()).then(|| {
+            Tensor::from_data(
+                TensorData::new(pair_features, [edges, PAIR_GEOMETRY_DIM]),
+                &self.device,
+            )
+        });
+        let out = self.mpnn.forward_with_pairs(
+            Tensor::from_data(TensorData::new(features, [num_parts, dim]), &self.device),
+            Tensor::from_data(TensorData::new(edge_index, [2, edges]), &self.device),
+            pair_tensor,
+        );
+        let lang: Vec<f32> = host(out.lang);
+        let chi = out.chi;
+        let confidence: Vec<f32> = host(sigmoid(chi.clone().narrow(1, CONF, 1)));
+        let type_probs: Vec<f32> = host(softmax(chi.clone().narrow(1, TYPE.start, 2), 1));
+        let states: Vec<f32> = host(chi.narrow(1, STATE.start, 2));
+
+        let lang_dim = self.names.dim();
+        let parts = (0..num_parts)
+            .map(|k| {
+                let embedding = lang[k * lang_dim..(k + 1) * lang_dim].to_vec();
+                let (name, name_similarity) = self.names.nearest(&embedding);
+                Part {
+                    label: part_labels[k],
+                    embedding,
+                    name: name.to_string(),
+                    name_similarity,
+                }
+            })
+            .collect();
+        let mut scores = vec![f32::NEG_INFINITY; num_parts * num_parts];
+        for (e, &[i, j]) in pairs.iter().enumerate() {
+            scores[i as usize * num_parts + j as usize] = confidence[e];
+        }
+        let parents = max_spanning_arborescence(num_parts, &scores);
+        let mut joints = Vec::new();
+        let mut root = None;
+        for (child, parent) in parents.iter().enumerate() {
+            let Some(parent) = *parent else {
+                root = Some(part_labels[child]);
+                continue;
+            };
+            let e = crate::graph::pair_index(num_parts, parent, child);
+            let [p, r] = [type_probs[2 * e], type_probs[2 * e + 1]];
+            let (joint_type, type_probability) = if r > p {
+                (JointType::Revolute, r)
+            } else {
+                (JointType::Prismatic, p)
+            };
+            let state = states[2 * e + joint_type as usize];
+            let (parent_label, child_label) = (part_labels[parent], part_labels[child]);
+            let value = cloud
+                .ranges
+                .iter()
+                .find(|(a, b, _)| *a == parent_label && *b == child_label)
+                .map(|(_, _, [lower, upper])| lower + state * (upper - lower));
+            joints.push(Joint {
+                parent: parent_label,
+                child: child_label,
+                confidence: confidence[e],
+                joint_type,
+                type_probability,
+                state,
+                value,
+            });
+        }
+        Ok(Decomposition {
+            parts,
+            joints,
+            root,
+        })
+    }
+
+    /// ψ: [num_parts, token_dim], row-major, for a normalised cloud with labels in 0..num_parts.
+    fn part_embeddings(&self, points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> Vec<f32> {
+        let model = &self.config.tokenizer.model;
+        let grouped = GroupedCloud::new(
+            points.to_vec(),
+            labels.to_vec(),
+            &model.grouping,
+            model.dgcnn_k,
+            self.config.tokenizer.seed,
+        );
+        let (phi, _) = self.tokenizer.encode(&grouped_tensors(
+            std::slice::from_ref(&grouped),
+            &self.device,
+        ));
+        let [_, g, dim] = phi.dims();
+        let (_, psi) = self.pooling.forward(
+            cloud_tensor(points, &self.device),
+            labels_tensor(labels, &self.device),
+            members_tensor(&grouped, &self.device),
+            grouped.grouping.group_size,
+            num_parts,
+            phi.reshape([g, dim]),
+        );
+        host(psi)
+    }
+}
+
+fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec_as().unwrap_or_default()
+}

@@ -1,0 +1,262 @@
+//! `eval`: a trained run on its test split or on another data folder, and the paper's two ablations.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use burn::prelude::*;
+
+use super::report::ReportRow;
+use crate::asset::{load_geometry, load_object, object_dirs};
+use crate::cloud::SurfaceModel;
+use crate::error::Error;
+use crate::graph::{GraphDataset, NameTable};
+use crate::train::dvae::{TOKENIZER_FILE, group_dataset, load_tokenizer, tokenizer_dir};
+use crate::train::embeddings::encode_parts;
+use crate::train::gnn::{GNN_FILE, PartDataset, evaluate_gnn, load_gnn};
+use crate::train::run::{
+    NAMES_FILE, RunConfig, ensure_data, ensure_gnn, ensure_gnn_in, ensure_part_embeddings,
+    ensure_tokenizer, features_of, save_run_config,
+};
+
+/// An object of a data folder that could not be evaluated, and why.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SkippedObject {
+    pub path: PathBuf,
+    pub reason: String,
+}
+
+/// A run evaluated on a data folder.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DataEvaluation {
+    /// All objects together, then one row per category.
+    pub rows: Vec<ReportRow>,
+    pub skipped: Vec<SkippedObject>,
+}
+
+fn run_config(run_dir: &Path) -> crate::Result<RunConfig> {
+    let mut config = RunConfig::load(&run_dir.join("config.json"))?;
+    config.run_dir = run_dir.display().to_string();
+    Ok(config)
+}
+
+fn name_table(config: &RunConfig) -> crate::Result<NameTable> {
+    let own = config.run_dir().join(NAMES_FILE);
+    if own.exists() {
+        NameTable::load(&own)
+    } else {
+        NameTable::load(Path::new(&config.parts_data.name_table))
+    }
+}
+
+/// The run's test-split metrics (what `train` wrote to `metrics.json`), recomputed from its checkpoints.
+pub fn evaluate_run(run_dir: &Path, device: &Device) -> crate::Result<ReportRow> {
+    let config = run_config(run_dir)?;
+    let (tokenizer, _) = ensure_tokenizer(&config, device, false)?;
+    let parts = ensure_part_embeddings(&config, &tokenizer, device)?;
+    let gnn = load_gnn(&run_dir.join("gnn").join(GNN_FILE), &config.gnn, device)?;
+    let features = features_of(&config, &config.gnn)?;
+    let test = PartDataset::new(&parts.splits.test, &parts.test, features);
+    let metrics = evaluate_gnn(&gnn, &test, Arc::new(name_table(&config)?), device);
+    Ok(ReportRow {
+        label: format!("{} (test split)", run_dir.display()),
+        group: None,
+        objects: count_objects(&parts.splits.test),
+        samples: test.items.len(),
+        metrics,
+    })
+}
+
+fn count_objects(data: &GraphDataset) -> usize {
+    let mut ids: Vec<&str> = data.samples.iter().map(|s| s.object_id.as_str()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.len()
+}
+
+/// Evaluates a run on every object of `data` (any category), `poses` joint states each. Objects that cannot be
+/// loaded or sampled, or whose part names the run's name table lacks, are skipped and listed with the reason.
+pub fn evaluate_data(
+    run_dir: &Path,
+    data: &Path,
+    poses: usize,
+    device: &Device,
+) -> crate::Result<DataEvaluation> {
+    let config = run_config(run_dir)?;
+    let table = name_table(&config)?;
+    let tokenizer = load_tokenizer(
+        &tokenizer_dir(run_dir).join(TOKENIZER_FILE),
+        &config.tokenizer.model,
+        device,
+    )?;
+    let gnn = load_gnn(&run_dir.join("gnn").join(GNN_FILE), &config.gnn, device)?;
+    let features = features_of(&config, &config.gnn)?;
+    let mut skipped = Vec::new();
+    let mut samples = GraphDataset::default();
+    let dirs = object_dirs(data)?;
+    if dirs.is_empty() {
+        return Err(Error::Invalid {
+            path: data.to_path_buf(),
+            problem: "no object folders (each needs a mobility.urdf)".into(),
+        });
+    }
+    for dir in dirs {
+        let model = load_object(&dir).and_then(|object| {
+            let meshes = load_geometry(&object)?;
+            SurfaceModel::new(object, meshes)
+        });
+        let built = model.and_then(|m| {
+            GraphDataset::build(
+                &[&m],
+                poses,
+                &config.parts_data.capture,
+                config.parts_data.seed,
+                &table,
+            )
+        });
+        match built {
+            Ok(d) => samples.samples.extend(d.samples),
+            Err(e) => skipped.push(SkippedObject {
+                path: dir,
+                reason: e.to_string(),
+            }),
+        }
+    }
+    let grouped = group_dataset(&samples, &config.tokenizer.model, config.tokenizer.seed).items;
+    let pooling = config.pooling.init();
+    let psi = encode_parts(&tokenizer, &pooling, &grouped, 16, device, String::new());
+    let all = PartDataset::new(&samples, &psi, features);
+    let table = Arc::new(table);
+    let mut rows = vec![ReportRow {
+        label: format!("all ({})", data.display()),
+        group: None,
+        objects: count_objects(&samples),
+        samples: all.items.len(),
+        metrics: evaluate_gnn(&gnn, &all, table.clone(), device),
+    }];
+    let mut categories: Vec<String> = samples.samples.iter().map(|s| s.category.clone()).collect();
+    categories.sort();
+    categories.dedup();
+    for category in categories {
+        let items: Vec<_> = all
+            .items
+            .iter()
+            .filter(|i| i.sample.category == category)
+            .cloned()
+            .collect();
+        let subset = GraphDataset {
+            samples: items.iter().map(|i| i.sample.clone()).collect(),
+        };
+        rows.push(ReportRow {
+            label: category,
+            group: None,
+            objects: count_objects(&subset),
+            samples: items.len(),
+            metrics: evaluate_gnn(&gnn, &PartDataset { items }, table.clone(), device),
+        });
+    }
+    Ok(DataEvaluation { rows, skipped })
+}
+
+/// Everything of a run up to its cached ψ: data, tokenizer, embeddings.
+fn prepare(config: &RunConfig, device: &Device) -> crate::Result<crate::train::run::PartData> {
+    save_run_config(config)?;
+    ensure_data(&config.tokenizer_data, &config.generate)?;
+    let (tokenizer, _) = ensure_tokenizer(config, device, false)?;
+    ensure_data(&config.parts_data, &config.generate)?;
+    ensure_part_embeddings(config, &tokenizer, device)
+}
+
+/// The paper's Table 1: the GNN with T = each of `iterations`, all on the run's one tokenizer and cached ψ. A
+/// GNN already trained (the run's own, for its T, or `<run>/ablation/iterations/T<t>/`) is reused.
+pub fn ablation_iterations(
+    config: &RunConfig,
+    iterations: &[usize],
+    device: &Device,
+) -> crate::Result<Vec<ReportRow>> {
+    let parts = prepare(config, device)?;
+    let objects = count_objects(&parts.splits.test);
+    let mut rows = Vec::new();
+    for &t in iterations {
+        let gnn = config
+            .gnn
+            .clone()
+            .with_model(config.gnn.model.clone().with_iterations(t));
+        let own = config.run_dir().join("gnn");
+        // The run's own GNN is reused only when it was trained with exactly this config.
+        let same = std::fs::read_to_string(own.join("config.json"))
+            .is_ok_and(|saved| saved == gnn.to_string());
+        let dir = if same && own.join(GNN_FILE).exists() {
+            own
+        } else {
+            config
+                .run_dir()
+                .join("ablation")
+                .join("iterations")
+                .join(format!("T{t}"))
+        };
+        println!("T = {t}: {}", dir.display());
+        let metrics = ensure_gnn_in(config, &gnn, &dir, &parts, device, false)?;
+        rows.push(ReportRow {
+            label: format!("T = {t}"),
+            group: None,
+            objects,
+            samples: parts.test.len(),
+            metrics,
+        });
+    }
+    Ok(rows)
+}
+
+/// The paper's Table 3 groups and their categories.
+pub const TABLE3: [(&str, &str); 6] = [
+    ("double revolute", "storage_furniture"),
+    ("double revolute", "eyeglasses"),
+    ("single revolute", "door"),
+    ("single revolute", "laptop"),
+    ("single prismatic", "trash_can"),
+    ("single prismatic", "table"),
+];
+
+/// The config of one Table 3 category: `base` trained on that category alone in `checkpoints/<category>`, with
+/// the tokenizer of `base`'s run (Point-BERT's tokenizer is likewise pretrained once and frozen).
+pub fn category_config(base: &RunConfig, category: &str) -> RunConfig {
+    let mut config = base.clone();
+    config.run_dir = format!("checkpoints/{category}");
+    config.tokenizer_data.categories = vec![category.to_string()];
+    config.parts_data.categories = vec![category.to_string()];
+    config.tokenizer_run = Some(base.run_dir.clone());
+    config
+}
+
+/// The paper's Table 3: one run per category (`configs/<category>.json` when present, else
+/// [`category_config`] of `base`), each trained unless its GNN exists, then evaluated on its test split.
+pub fn ablation_categories(
+    base: &RunConfig,
+    configs_dir: &Path,
+    device: &Device,
+) -> crate::Result<Vec<ReportRow>> {
+    // The shared tokenizer first.
+    save_run_config(base)?;
+    ensure_data(&base.tokenizer_data, &base.generate)?;
+    ensure_tokenizer(base, device, false)?;
+    let mut rows = Vec::new();
+    for (group, category) in TABLE3 {
+        let path = configs_dir.join(format!("{category}.json"));
+        let config = if path.exists() {
+            RunConfig::load(&path)?
+        } else {
+            category_config(base, category)
+        };
+        println!("{category}: {}", config.run_dir);
+        let parts = prepare(&config, device)?;
+        let metrics = ensure_gnn(&config, &parts, device, false)?;
+        rows.push(ReportRow {
+            label: category.to_string(),
+            group: Some(group.to_string()),
+            objects: count_objects(&parts.splits.test),
+            samples: parts.test.len(),
+            metrics,
+        });
+    }
+    Ok(rows)
+}

@@ -1,0 +1,112 @@
+//! Result tables: Markdown for people, JSON (one object per row) for scripts.
+
+use super::metrics::DecompositionMetrics;
+
+/// One row of a results table.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ReportRow {
+    /// What the row measured: `T = 3`, `storage_furniture`, a data folder.
+    pub label: String,
+    /// The Table 3 group, where there is one.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub group: Option<String>,
+    /// Objects and graph samples evaluated.
+    pub objects: usize,
+    pub samples: usize,
+    #[serde(flatten)]
+    pub metrics: DecompositionMetrics,
+}
+
+fn figure(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "–".to_string()
+    }
+}
+
+/// The paper's Table 1 columns, then edge F1 and tree accuracy.
+pub fn table1_markdown(first_column: &str, rows: &[ReportRow]) -> String {
+    let mut out = format!(
+        "| {first_column} | lang acc | conf acc | type acc | rev err (°) | pris err (cm) | edge F1 | tree acc |\n"
+    );
+    out.push_str("|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let m = &r.metrics;
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            r.label,
+            figure(m.lang_acc, 3),
+            figure(m.conf_acc, 3),
+            figure(m.type_acc, 3),
+            figure(m.rev_err_deg, 1),
+            figure(m.pris_err_cm, 1),
+            figure(m.edge_f1, 3),
+            figure(m.tree_acc, 3),
+        ));
+    }
+    out
+}
+
+/// The paper's Table 3: joint-state errors per group and category.
+pub fn table3_markdown(rows: &[ReportRow]) -> String {
+    let mut out = String::from(
+        "| group | category | objects | rev err (°) | pris err (cm) | type acc | tree acc |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let m = &r.metrics;
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            r.group.as_deref().unwrap_or(""),
+            r.label,
+            r.objects,
+            figure(m.rev_err_deg, 1),
+            figure(m.pris_err_cm, 1),
+            figure(m.type_acc, 3),
+            figure(m.tree_acc, 3),
+        ));
+    }
+    out
+}
+
+/// The rows as a JSON array.
+pub fn rows_json(rows: &[ReportRow]) -> String {
+    serde_json::to_string_pretty(rows).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_print_a_dash_for_figures_with_nothing_to_count() {
+        let row = ReportRow {
+            label: "T = 1".into(),
+            group: Some("single revolute".into()),
+            objects: 2,
+            samples: 20,
+            metrics: DecompositionMetrics {
+                lang_acc: 1.0,
+                conf_acc: 0.5,
+                type_acc: 0.25,
+                rev_err_deg: 3.04,
+                pris_err_cm: f64::NAN,
+                edge_f1: 1.0,
+                tree_acc: 1.0,
+            },
+        };
+        let t1 = table1_markdown("T", std::slice::from_ref(&row));
+        assert!(
+            t1.ends_with("| T = 1 | 1.000 | 0.500 | 0.250 | 3.0 | – | 1.000 | 1.000 |\n"),
+            "{t1}"
+        );
+        let t3 = table3_markdown(std::slice::from_ref(&row));
+        assert!(
+            t3.contains("| single revolute | T = 1 | 2 | 3.0 | – |"),
+            "{t3}"
+        );
+        let json: serde_json::Value = serde_json::from_str(&rows_json(&[row])).unwrap();
+        assert_eq!(json[0]["label"], "T = 1");
+        assert!(json[0]["pris_err_cm"].is_null());
+    }
+}

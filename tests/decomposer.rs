@@ -1,0 +1,198 @@
+//! A whole tiny run (data, tokenizer, ψ cache, GNN) trained through the run functions, then used as `eval` and as
+//! a library: `Decomposer::load(run)?.decompose(&cloud)?`.
+
+use std::path::Path;
+
+use artigraph::asset::synthetic::{Category, generate};
+use artigraph::cloud::{CaptureConfig, GroupingConfig, SurfaceModel, sample_state};
+use artigraph::device::DeviceChoice;
+use artigraph::eval::evaluate::{ablation_iterations, evaluate_run};
+use artigraph::graph::pose_rng;
+use artigraph::model::dvae::DvaeConfig;
+use artigraph::model::mpnn::MpnnConfig;
+use artigraph::train::run::{
+    RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
+};
+use artigraph::{Decomposer, PartCloud};
+
+fn tiny_config(dir: &Path) -> RunConfig {
+    let mut c = RunConfig::new();
+    c.run_dir = dir.join("run").display().to_string();
+    c.generate.instances = 6;
+    let capture = CaptureConfig::new().with_num_points(128).with_oversample(2);
+    for data in [&mut c.tokenizer_data, &mut c.parts_data] {
+        data.root = dir.join("data").display().to_string();
+        data.poses_per_instance = 2;
+        data.capture = capture.clone();
+        data.valid_fraction = 0.2;
+        data.test_fraction = 0.2;
+    }
+    c.tokenizer.model = DvaeConfig::new()
+        .with_grouping(GroupingConfig::new().with_num_groups(16).with_group_size(8))
+        .with_encoder_hidden([8, 8, 16])
+        .with_encoder_dim(8)
+        .with_num_tokens(16)
+        .with_token_dim(8)
+        .with_dgcnn_width(4)
+        .with_decoder_dim(8)
+        .with_decoder_mlp_hidden(16)
+        .with_decoder_fold_hidden(8);
+    c.tokenizer.num_epochs = 1;
+    c.tokenizer.batch_size = 4;
+    c.gnn.model = MpnnConfig::new()
+        .with_input_dim(8)
+        .with_hidden(16)
+        .with_edge_hidden(16)
+        .with_iterations(1);
+    c.gnn.num_epochs = 2;
+    c.gnn.batch_size = 4;
+    c
+}
+
+fn train(config: &RunConfig) -> artigraph::eval::metrics::DecompositionMetrics {
+    let d = DeviceChoice::Ndarray.device();
+    save_run_config(config).unwrap();
+    ensure_data(&config.tokenizer_data, &config.generate).unwrap();
+    let (tokenizer, _) = ensure_tokenizer(config, &d, false).unwrap();
+    let parts = ensure_part_embeddings(config, &tokenizer, &d).unwrap();
+    ensure_gnn(config, &parts, &d, false).unwrap()
+}
+
+/// A cloud of an unseen object, in object units, with its labels renamed by `rename`.
+fn object_cloud(dir: &Path, rename: impl Fn(u32) -> u32) -> PartCloud {
+    let object = generate(Category::StorageFurniture, 0, 99);
+    object.write(dir).unwrap();
+    let model = SurfaceModel::load(&dir.join(&object.id)).unwrap();
+    let mut rng = pose_rng(0, model.object.id(), 0);
+    let q = sample_state(&model.object, &mut rng);
+    let capture = CaptureConfig::new().with_num_points(300).with_oversample(2);
+    let cloud = model.capture(&q, &capture, &mut rng).unwrap();
+    let mut out = PartCloud::default();
+    for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
+        let s = cloud.scale as f32;
+        out.push(
+            [
+                p[0] * s + cloud.centre[0] as f32,
+                p[1] * s + cloud.centre[1] as f32,
+                p[2] * s + cloud.centre[2] as f32,
+            ],
+            rename(l),
+        );
+    }
+    out
+}
+
+/// Metrics compared as JSON, where a figure with nothing to count (NaN) is `null` on both sides.
+fn json(m: &artigraph::eval::metrics::DecompositionMetrics) -> String {
+    serde_json::to_string(m).unwrap()
+}
+
+#[test]
+fn a_trained_run_evaluates_and_decomposes_from_other_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny_config(dir.path());
+    let metrics = train(&config);
+    let d = DeviceChoice::Ndarray.device();
+    let run = config.run_dir();
+
+    // `eval --run` recomputes what `train` reported.
+    let row = evaluate_run(&run, &d).unwrap();
+    assert_eq!(json(&row.metrics), json(&metrics));
+    assert!(row.samples > 0 && row.objects > 0);
+
+    // The T ablation reuses the run's own GNN for its T and trains the others in their own folders.
+    let rows = ablation_iterations(&config, &[1, 2], &d).unwrap();
+    assert_eq!(json(&rows[0].metrics), json(&metrics));
+    assert!(run.join("ablation/iterations/T2/gnn.bpk").exists());
+
+    // From other code: labels are arbitrary integers and come back as given.
+    let decomposer = Decomposer::load(&run, &d).unwrap();
+    let mut cloud = object_cloud(dir.path(), |l| 10 * (l + 1));
+    let mut labels = cloud.labels.clone();
+    labels.sort_unstable();
+    labels.dedup();
+    cloud.set_range(labels[0], labels[1], [0.0, 0.5]);
+    let result = decomposer.decompose(&cloud).unwrap();
+    assert_eq!(
+        result.parts.iter().map(|p| p.label).collect::<Vec<_>>(),
+        labels
+    );
+    assert!(
+        result
+            .parts
+            .iter()
+            .all(|p| !p.name.is_empty() && p.embedding.len() == 384)
+    );
+    // A spanning tree: every part but the root has exactly one parent.
+    assert_eq!(result.joints.len(), labels.len() - 1);
+    let root = result.root.unwrap();
+    assert!(result.joints.iter().all(|j| j.child != root));
+    for j in &result.joints {
+        assert!((0.0..=1.0).contains(&j.state) && (0.0..=1.0).contains(&j.confidence));
+        assert!((0.5..=1.0).contains(&j.type_probability));
+        let declared = j.parent == labels[0] && j.child == labels[1];
+        assert_eq!(j.value.is_some(), declared);
+        if let Some(v) = j.value {
+            assert!((v - 0.5 * j.state).abs() < 1e-6);
+        }
+    }
+
+    // Renaming the labels renames the answer and changes nothing else.
+    let renamed = object_cloud(dir.path(), |l| 1000 - 10 * (l + 1));
+    let other = decomposer.decompose(&renamed).unwrap();
+    let map = |l: u32| 1000 - l;
+    for part in &result.parts {
+        let twin = other
+            .parts
+            .iter()
+            .find(|p| p.label == map(part.label))
+            .unwrap();
+        assert_eq!(twin.name, part.name);
+        for (a, b) in twin.embedding.iter().zip(&part.embedding) {
+            assert!((a - b).abs() < 1e-3, "{a} vs {b}");
+        }
+    }
+    for joint in &result.joints {
+        let twin = other
+            .joints
+            .iter()
+            .find(|j| j.parent == map(joint.parent) && j.child == map(joint.child))
+            .unwrap();
+        assert_eq!(twin.joint_type, joint.joint_type);
+        assert!((twin.state - joint.state).abs() < 1e-3);
+    }
+
+    // Bad input is an error that says what is wrong.
+    let mut nan = cloud.clone();
+    nan.points[5][1] = f32::NAN;
+    let err = decomposer.decompose(&nan).unwrap_err().to_string();
+    assert!(err.contains("point 5 is not finite"), "{err}");
+    let mut short = cloud.clone();
+    short.labels.pop();
+    assert!(
+        decomposer
+            .decompose(&short)
+            .unwrap_err()
+            .to_string()
+            .contains("labels")
+    );
+    let few = PartCloud {
+        points: cloud.points[..4].to_vec(),
+        labels: cloud.labels[..4].to_vec(),
+        ranges: Vec::new(),
+    };
+    assert!(
+        decomposer
+            .decompose(&few)
+            .unwrap_err()
+            .to_string()
+            .contains("at least")
+    );
+
+    // A run whose config no longer matches its checkpoint is refused, naming the file.
+    let mut changed = config.clone();
+    changed.gnn.model.hidden = 24;
+    save_run_config(&changed).unwrap();
+    let err = Decomposer::load(&run, &d).unwrap_err().to_string();
+    assert!(err.contains("gnn.bpk"), "{err}");
+}
