@@ -98,3 +98,71 @@ fn the_gnn_stage_trains_resumes_and_round_trips() {
     .unwrap();
     assert_eq!(latest_checkpoint(dir.path()), Some(2));
 }
+
+#[test]
+fn the_live_batch_figures_match_the_reported_metrics() {
+    use artigraph::eval::batch_metrics::batch_figures;
+    use artigraph::eval::metrics::{MetricsAccumulator, ObjectPrediction};
+    use artigraph::graph::GraphBatcher;
+    use burn::data::dataloader::batcher::Batcher;
+    use burn::prelude::*;
+
+    let d = DeviceChoice::Ndarray.device();
+    let table = Arc::new(common::name_table());
+    let samples: Vec<_> = parts(6, 4).items.into_iter().map(|p| p.sample).collect();
+    let batch = GraphBatcher::new(table.clone()).batch(samples.clone(), &d);
+    let nodes = batch.counts.nodes;
+    let edges = batch.counts.edges;
+    d.seed(3);
+    let lang = Tensor::<2>::random(
+        [nodes, table.dim()],
+        burn::tensor::Distribution::Normal(0.0, 1.0),
+        &d,
+    );
+    let raw = Tensor::<2>::random([edges, 5], burn::tensor::Distribution::Normal(0.0, 2.0), &d);
+    // χ's states live in [0, 1], as the network's sigmoid leaves them.
+    let chi = Tensor::cat(
+        vec![
+            raw.clone().narrow(1, 0, 3),
+            burn::tensor::activation::sigmoid(raw.narrow(1, 3, 2)),
+        ],
+        1,
+    );
+    let figures = batch_figures(lang.clone(), chi.clone(), &batch);
+
+    let lang_host: Vec<f32> = lang.into_data().try_to_vec_as().unwrap();
+    let chi_host: Vec<f32> = chi.into_data().try_to_vec_as().unwrap();
+    let mut acc = MetricsAccumulator::default();
+    let (mut node, mut edge) = (0, 0);
+    let dim = table.dim();
+    for s in &samples {
+        let rows = &chi_host[edge * 5..(edge + s.num_edges()) * 5];
+        acc.add(
+            s,
+            &ObjectPrediction {
+                lang: lang_host[node * dim..(node + s.num_nodes) * dim].to_vec(),
+                conf_logit: rows.chunks(5).map(|r| r[0]).collect(),
+                type_logits: rows.chunks(5).map(|r| [r[1], r[2]]).collect(),
+                states: rows.chunks(5).map(|r| [r[3], r[4]]).collect(),
+            },
+            &table,
+        );
+        node += s.num_nodes;
+        edge += s.num_edges();
+    }
+    let m = acc.summary();
+    let value = |(t, _): &(Tensor<1>, usize)| t.clone().into_scalar::<f32>() as f64;
+    for (live, reported) in [
+        (value(&figures.lang_acc), m.lang_acc),
+        (value(&figures.conf_acc), m.conf_acc),
+        (value(&figures.type_acc), m.type_acc),
+        (value(&figures.rev_err_deg), m.rev_err_deg),
+        (value(&figures.pris_err_cm), m.pris_err_cm),
+    ] {
+        assert!(
+            (live - reported).abs() < 1e-3 * reported.abs().max(1.0),
+            "{live} vs {reported}"
+        );
+    }
+    assert!(figures.rev_err_deg.1 > 0 && figures.pris_err_cm.1 > 0);
+}

@@ -8,7 +8,7 @@ use burn::data::dataloader::batcher::Batcher;
 use burn::prelude::*;
 
 use super::names::NameTable;
-use super::sample::GraphSample;
+use super::sample::{GraphSample, JointType};
 
 /// A batch of graph samples on one device.
 #[derive(Debug, Clone)]
@@ -44,6 +44,18 @@ pub struct GraphBatch {
     pub scale: Tensor<1>,
     /// [num_graphs + 1]: the first node of each graph, then the total (PyG's `ptr`).
     pub node_ptr: Vec<usize>,
+    /// What each metric of the batch averages over, known on the host.
+    pub counts: BatchCounts,
+}
+
+/// How many nodes, pairs, typed joints and joints with a revolute or prismatic state a batch holds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BatchCounts {
+    pub nodes: usize,
+    pub edges: usize,
+    pub typed: usize,
+    pub revolute: usize,
+    pub prismatic: usize,
 }
 
 /// Builds [`GraphBatch`]es; holds the name table that turns name indices into target embeddings.
@@ -82,6 +94,11 @@ impl Batcher<GraphSample, GraphBatch> for GraphBatcher {
         let mut scale = Vec::with_capacity(items.len());
         let mut node_ptr = Vec::with_capacity(items.len() + 1);
 
+        let mut counts = BatchCounts {
+            nodes: num_nodes,
+            edges: num_edges,
+            ..BatchCounts::default()
+        };
         let mut offset = 0usize;
         for (g, sample) in items.iter().enumerate() {
             node_ptr.push(offset);
@@ -106,6 +123,12 @@ impl Batcher<GraphSample, GraphBatch> for GraphBatcher {
                     0.0
                 });
                 state_mask.push(if has_state { 1.0f32 } else { 0.0 });
+                counts.typed += usize::from(e.joint_type.is_some());
+                match e.joint_type.filter(|_| has_state) {
+                    Some(JointType::Revolute) => counts.revolute += 1,
+                    Some(JointType::Prismatic) => counts.prismatic += 1,
+                    None => {}
+                }
                 range.extend(e.range.filter(|_| has_state).unwrap_or([0.0, 0.0]));
             }
             scale.push(sample.scale);
@@ -132,6 +155,7 @@ impl Batcher<GraphSample, GraphBatch> for GraphBatcher {
             range: Tensor::from_data(TensorData::new(range, [num_edges, 2]), device),
             scale: Tensor::from_data(TensorData::new(scale, [items.len()]), device),
             node_ptr,
+            counts,
         }
     }
 }

@@ -5,7 +5,7 @@ mod dataset;
 mod names;
 mod sample;
 
-pub use batch::{GraphBatch, GraphBatcher};
+pub use batch::{BatchCounts, GraphBatch, GraphBatcher};
 pub use dataset::{
     DatasetConfig, GraphDataset, Split, SplitDatasets, category_key, category_selected, item_at,
     pose_rng, split_instances, stable_hash,

@@ -19,6 +19,7 @@ use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
 use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, part_geometry};
 use crate::error::Error;
+use crate::eval::batch_metrics::{BatchFigures, batch_figures};
 use crate::eval::metrics::{DecompositionMetrics, MetricsAccumulator, ObjectPrediction};
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
 use crate::model::edge_update::{CONF, STATE, TYPE};
@@ -204,6 +205,26 @@ scalar_input!(
     LangLoss
 );
 scalar_input!(
+    /// lang acc of a batch, over its parts.
+    LangAcc
+);
+scalar_input!(
+    /// conf acc of a batch, over its pairs.
+    ConfAcc
+);
+scalar_input!(
+    /// type acc of a batch, over its typed joints.
+    TypeAcc
+);
+scalar_input!(
+    /// rev err (°) of a batch, over its revolute joints with a range.
+    RevErr
+);
+scalar_input!(
+    /// pris err (cm) of a batch, over its prismatic joints with a range.
+    PrisErr
+);
+scalar_input!(
     /// L_conf of a batch.
     ConfLoss
 );
@@ -223,6 +244,7 @@ pub struct GnnStepOutput {
     pub joint_type: Tensor<1>,
     pub state: Tensor<1>,
     pub graphs: usize,
+    pub figures: BatchFigures,
 }
 
 impl ItemLazy for GnnStepOutput {
@@ -235,6 +257,13 @@ impl ItemLazy for GnnStepOutput {
             joint_type: self.joint_type.without_autodiff(),
             state: self.state.without_autodiff(),
             graphs: self.graphs,
+            figures: BatchFigures {
+                lang_acc: plain(self.figures.lang_acc),
+                conf_acc: plain(self.figures.conf_acc),
+                type_acc: plain(self.figures.type_acc),
+                rev_err_deg: plain(self.figures.rev_err_deg),
+                pris_err_cm: plain(self.figures.pris_err_cm),
+            },
         })
     }
 }
@@ -257,6 +286,27 @@ macro_rules! adapt_term {
         }
     };
 }
+fn plain((value, count): (Tensor<1>, usize)) -> (Tensor<1>, usize) {
+    (value.without_autodiff(), count)
+}
+
+macro_rules! adapt_figure {
+    ($ty:ident, $field:ident) => {
+        impl Adaptor<$ty> for GnnStepOutput {
+            fn adapt(&self) -> $ty {
+                $ty {
+                    value: self.figures.$field.0.clone(),
+                    count: self.figures.$field.1,
+                }
+            }
+        }
+    };
+}
+adapt_figure!(LangAcc, lang_acc);
+adapt_figure!(ConfAcc, conf_acc);
+adapt_figure!(TypeAcc, type_acc);
+adapt_figure!(RevErr, rev_err_deg);
+adapt_figure!(PrisErr, pris_err_cm);
 adapt_term!(LangLoss, lang);
 adapt_term!(ConfLoss, conf);
 adapt_term!(TypeLoss, joint_type);
@@ -306,6 +356,7 @@ impl GnnModel {
             .with_conf(conf)
             .with_joint_type(joint_type)
             .with_state(state);
+        let figures = batch_figures(out.lang.clone(), out.chi.clone(), &batch.graph);
         let loss = decomposition_loss(out.lang, out.chi, &loss_targets(&batch.graph), &weights);
         GnnStepOutput {
             loss: loss.total,
@@ -314,6 +365,7 @@ impl GnnModel {
             joint_type: loss.joint_type,
             state: loss.state,
             graphs: batch.graph.num_graphs,
+            figures,
         }
     }
 }
@@ -367,6 +419,13 @@ pub fn train_gnn(
             ScalarMetric::<ConfLoss>::new("L_conf", 1.0, false),
             ScalarMetric::<TypeLoss>::new("L_type", 1.0, false),
             ScalarMetric::<StateLoss>::new("L_state", 1.0, false),
+        ))
+        .metrics((
+            ScalarMetric::<LangAcc>::new("lang acc", 1.0, true),
+            ScalarMetric::<ConfAcc>::new("conf acc", 1.0, true),
+            ScalarMetric::<TypeAcc>::new("type acc", 1.0, true),
+            ScalarMetric::<RevErr>::new("rev err (°)", 1.0, false),
+            ScalarMetric::<PrisErr>::new("pris err (cm)", 1.0, false),
         ))
         .with_default_checkpointers()
         .num_epochs(config.num_epochs)
