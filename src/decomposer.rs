@@ -192,6 +192,11 @@ impl Decomposer {
         part_labels.sort_unstable();
         part_labels.dedup();
         let num_parts = part_labels.len();
+        if num_parts < 2 {
+            return Err(invalid(format!(
+                "{num_parts} part label(s); the part graph needs at least 2 parts"
+            )));
+        }
         let dense: Vec<u32> = cloud
             .labels
             .iter()

@@ -163,6 +163,13 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     }
 
     // Bad input is an error that says what is wrong.
+    let single = PartCloud {
+        points: cloud.points.clone(),
+        labels: vec![4; cloud.points.len()],
+        ranges: Vec::new(),
+    };
+    let err = decomposer.decompose(&single).unwrap_err().to_string();
+    assert!(err.contains("at least 2 parts"), "{err}");
     let mut nan = cloud.clone();
     nan.points[5][1] = f32::NAN;
     let err = decomposer.decompose(&nan).unwrap_err().to_string();

@@ -56,7 +56,13 @@ impl ChamferPooling {
         let m = group_size.max(1);
         let g = members.dims()[0] / m;
         let d = gram_sq_distances(cloud); // [N, N]
-        let member = labels.one_hot::<2>(num_parts).float(); // [N, K]
+        // [N, K] membership; not `one_hot`, which refuses a single class.
+        let parts = Tensor::<1, Int>::arange(0..num_parts as i64, &labels.device());
+        let member = labels
+            .unsqueeze_dim::<2>(1)
+            .expand([n, num_parts])
+            .equal(parts.unsqueeze_dim::<2>(0).expand([n, num_parts]))
+            .float();
         let counts = member.clone().sum_dim(0); // [1, K]
 
         // Part → group: each part point's nearest point of group j, averaged over the part.
