@@ -7,6 +7,7 @@
 
 pub mod asset;
 pub mod atomic;
+pub mod bench;
 pub mod cloud;
 pub mod decomposer;
 pub mod device;

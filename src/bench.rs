@@ -1,0 +1,258 @@
+//! Throughput and latency of the hot paths at fixed, documented shapes, on a chosen device. `bench` prints them;
+//! `quick` shrinks the repetitions so that a test can check the harness runs without timing anything.
+
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::tensor::Distribution;
+
+use crate::asset::synthetic::{Category, generate};
+use crate::cloud::{CaptureConfig, SurfaceModel, sample_state};
+use crate::device::DeviceChoice;
+use crate::graph::pose_rng;
+use crate::model::dvae::DvaeConfig;
+use crate::model::gine::Aggregation;
+use crate::model::mpnn::{Mpnn, MpnnConfig};
+use crate::train::tokens::{GroupedCloud, grouped_tensors};
+
+/// One measured case.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BenchResult {
+    pub case: String,
+    pub device: String,
+    /// What one repetition processes, and the shapes.
+    pub shape: String,
+    /// Mean seconds per repetition after warm-up.
+    pub seconds: f64,
+    /// The figure the case reports, in `unit`.
+    pub value: f64,
+    pub unit: String,
+}
+
+/// Repetitions after `warmup` untimed ones.
+#[derive(Debug, Clone, Copy)]
+pub struct Repeats {
+    pub warmup: usize,
+    pub timed: usize,
+}
+
+impl Repeats {
+    pub fn new(quick: bool) -> Self {
+        if quick {
+            Self {
+                warmup: 0,
+                timed: 1,
+            }
+        } else {
+            Self {
+                warmup: 5,
+                timed: 30,
+            }
+        }
+    }
+}
+
+fn time(repeats: Repeats, mut f: impl FnMut()) -> f64 {
+    for _ in 0..repeats.warmup {
+        f();
+    }
+    let start = Instant::now();
+    for _ in 0..repeats.timed.max(1) {
+        f();
+    }
+    start.elapsed().as_secs_f64() / repeats.timed.max(1) as f64
+}
+
+/// The paper's network at the peer's shapes: ψ of 768, hidden 256, language 384, GINE's sum, no geometry.
+pub fn paper_mpnn(iterations: usize) -> MpnnConfig {
+    MpnnConfig::new()
+        .with_input_dim(768)
+        .with_geometry_dim(0)
+        .with_pair_geometry_dim(0)
+        .with_aggregation(Aggregation::Sum)
+        .with_iterations(iterations)
+}
+
+/// `graphs` complete graphs of `parts` parts: [2, graphs · parts · (parts − 1)] edge index.
+fn complete_graphs(graphs: usize, parts: usize, device: &Device) -> Tensor<2, Int> {
+    let mut sources = Vec::new();
+    let mut targets = Vec::new();
+    for g in 0..graphs {
+        for i in 0..parts {
+            for j in (0..parts).filter(|&j| j != i) {
+                sources.push((g * parts + i) as i64);
+                targets.push((g * parts + j) as i64);
+            }
+        }
+    }
+    let e = sources.len();
+    sources.extend(targets);
+    Tensor::from_data(TensorData::new(sources, [2, e]), device)
+}
+
+/// A stand-in for the four loss terms' cost: squared outputs, so backward reaches every weight.
+fn stand_in_loss(model: &Mpnn, psi: &Tensor<2>, edges: &Tensor<2, Int>) -> Tensor<1> {
+    let out = model.forward(psi.clone(), edges.clone());
+    out.lang.powi_scalar(2).mean() + out.chi.powi_scalar(2).mean()
+}
+
+/// mpnn_train: one optimiser step (forward, backward, Adam) on 32 graphs of 4 parts, every ordered pair a
+/// candidate edge, at [`paper_mpnn`]'s shapes.
+pub fn mpnn_train(choice: DeviceChoice, iterations: usize, repeats: Repeats) -> BenchResult {
+    let device = choice.device().autodiff();
+    let (graphs, parts) = (32, 4);
+    let edges = complete_graphs(graphs, parts, &device);
+    let psi = Tensor::<2>::random(
+        [graphs * parts, 768],
+        Distribution::Normal(0.0, 1.0),
+        &device,
+    );
+    let mut model = paper_mpnn(iterations).init(&device);
+    let mut optim = AdamConfig::new().init();
+    let seconds = time(repeats, || {
+        let loss = stand_in_loss(&model, &psi, &edges);
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optim.step(1e-3, model.clone(), grads);
+    });
+    BenchResult {
+        case: format!("mpnn_train T={iterations}"),
+        device: format!("{choice:?}").to_lowercase(),
+        shape: "32 graphs x 4 parts, psi 768, hidden 256, lang 384".into(),
+        seconds,
+        value: graphs as f64 / seconds,
+        unit: "graphs/s".into(),
+    }
+}
+
+/// mpnn_infer: one object of 4 parts through T = 3 rounds, no autodiff.
+pub fn mpnn_infer(choice: DeviceChoice, repeats: Repeats) -> BenchResult {
+    let device = choice.device();
+    let edges = complete_graphs(1, 4, &device);
+    let psi = Tensor::<2>::random([4, 768], Distribution::Normal(0.0, 1.0), &device);
+    let model = paper_mpnn(3).init(&device);
+    let seconds = time(repeats, || {
+        let out = model.forward(psi.clone(), edges.clone());
+        let _: Vec<f32> = out.chi.into_data().try_to_vec_as().unwrap_or_default();
+    });
+    BenchResult {
+        case: "mpnn_infer T=3".into(),
+        device: format!("{choice:?}").to_lowercase(),
+        shape: "1 object x 4 parts, psi 768".into(),
+        seconds,
+        value: seconds * 1e3,
+        unit: "ms/object".into(),
+    }
+}
+
+/// Grouped clouds of synthetic cabinets for the tokenizer cases.
+fn grouped_clouds(count: usize, config: &DvaeConfig) -> Vec<GroupedCloud> {
+    let dir = std::env::temp_dir().join("artigraph-bench");
+    let capture = CaptureConfig::new();
+    (0..count)
+        .filter_map(|i| {
+            let object = generate(Category::StorageFurniture, i % 8, 7);
+            object.write(&dir).ok()?;
+            let model = SurfaceModel::load(&dir.join(&object.id)).ok()?;
+            let mut rng = pose_rng(7, model.object.id(), i);
+            let q = sample_state(&model.object, &mut rng);
+            let cloud = model.capture(&q, &capture, &mut rng).ok()?;
+            Some(GroupedCloud::new(
+                cloud.points,
+                cloud.labels,
+                &config.grouping,
+                config.dgcnn_k,
+                i as u64,
+            ))
+        })
+        .collect()
+}
+
+/// dvae_train: one optimiser step on 32 clouds of 1024 points, the default tokenizer config.
+pub fn dvae_train(choice: DeviceChoice, config: &DvaeConfig, repeats: Repeats) -> BenchResult {
+    let device = choice.device().autodiff();
+    let clouds = grouped_clouds(32, config);
+    let input = grouped_tensors(&clouds, &device);
+    let mut model = config.init(&device);
+    let mut optim = AdamConfig::new().init();
+    let seconds = time(repeats, || {
+        let out = model.forward(&input, 1.0, false);
+        let loss = model.loss(&input, &out, 0.1).total;
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optim.step(1e-3, model.clone(), grads);
+    });
+    BenchResult {
+        case: "dvae_train".into(),
+        device: format!("{choice:?}").to_lowercase(),
+        shape: format!(
+            "{} clouds x 1024 points, {} x {} groups, {} tokens of {}",
+            clouds.len(),
+            config.grouping.num_groups,
+            config.grouping.group_size,
+            config.num_tokens,
+            config.token_dim
+        ),
+        seconds,
+        value: clouds.len() as f64 / seconds,
+        unit: "clouds/s".into(),
+    }
+}
+
+/// data: generating a synthetic cabinet and capturing one labeled 1024-point cloud of it, on one thread.
+pub fn data(repeats: Repeats) -> BenchResult {
+    let dir = std::env::temp_dir().join("artigraph-bench-data");
+    let capture = CaptureConfig::new();
+    let mut index = 0usize;
+    let seconds = time(repeats, || {
+        let object = generate(Category::StorageFurniture, index, 11);
+        index += 1;
+        if object.write(&dir).is_ok()
+            && let Ok(model) = SurfaceModel::load(&dir.join(&object.id))
+        {
+            let mut rng = pose_rng(11, model.object.id(), 0);
+            let q = sample_state(&model.object, &mut rng);
+            let _ = model.capture(&q, &capture, &mut rng);
+        }
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    BenchResult {
+        case: "data".into(),
+        device: "host".into(),
+        shape: "generate + write + load + capture 1024 of 4096 points".into(),
+        seconds,
+        value: 1.0 / seconds,
+        unit: "clouds/s".into(),
+    }
+}
+
+/// Every case on each of `devices`.
+pub fn run_all(devices: &[DeviceChoice], quick: bool) -> Vec<BenchResult> {
+    let repeats = Repeats::new(quick);
+    let dvae = if quick {
+        DvaeConfig::new().with_num_tokens(16).with_token_dim(16)
+    } else {
+        DvaeConfig::new()
+    };
+    let mut results = Vec::new();
+    for &choice in devices {
+        for t in [1, 3, 5] {
+            results.push(mpnn_train(choice, t, repeats));
+        }
+        results.push(mpnn_infer(choice, repeats));
+        results.push(dvae_train(choice, &dvae, repeats));
+    }
+    results.push(data(repeats));
+    results
+}
+
+/// The results as a Markdown table.
+pub fn markdown(results: &[BenchResult]) -> String {
+    let mut out = String::from("| case | device | shape | result |\n|---|---|---|---|\n");
+    for r in results {
+        out.push_str(&format!(
+            "| {} | {} | {} | {:.1} {} |\n",
+            r.case, r.device, r.shape, r.value, r.unit
+        ));
+    }
+    out
+}

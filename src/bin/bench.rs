@@ -1,0 +1,40 @@
+//! `bench`: throughput and latency of the hot paths on `--device ndarray`, `flex` or both, as a table and, with
+//! `--json`, a file. Shapes are fixed and printed beside each figure; `--quick` runs each case once, to check the
+//! harness, and measures nothing worth reading.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use artigraph::atomic::write_atomic;
+use artigraph::bench::{markdown, run_all};
+use artigraph::device::DeviceChoice;
+use clap::Parser;
+
+#[derive(Debug, Parser)]
+#[command(about = "Benchmark the hot paths on the CPU backends")]
+struct Args {
+    /// Devices to run on; both by default.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "ndarray,flex"
+    )]
+    device: Vec<DeviceChoice>,
+    /// One repetition per case, no warm-up.
+    #[arg(long)]
+    quick: bool,
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let results = run_all(&args.device, args.quick);
+    print!("{}", markdown(&results));
+    if let Some(path) = &args.json {
+        let json = serde_json::to_string_pretty(&results)?;
+        write_atomic(path, json.as_bytes())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,23 @@
+//! The benchmark harness runs every case in quick mode and reports finite, positive figures. Nothing is timed.
+
+use artigraph::bench::{markdown, run_all};
+use artigraph::device::DeviceChoice;
+
+#[test]
+fn the_harness_runs_every_case() {
+    let results = run_all(&[DeviceChoice::Ndarray], true);
+    let cases: Vec<&str> = results.iter().map(|r| r.case.as_str()).collect();
+    assert_eq!(
+        cases,
+        [
+            "mpnn_train T=1",
+            "mpnn_train T=3",
+            "mpnn_train T=5",
+            "mpnn_infer T=3",
+            "dvae_train",
+            "data"
+        ]
+    );
+    assert!(results.iter().all(|r| r.value.is_finite() && r.value > 0.0));
+    assert!(markdown(&results).lines().count() == results.len() + 2);
+}
