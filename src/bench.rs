@@ -9,11 +9,14 @@ use burn::tensor::Distribution;
 
 use crate::asset::synthetic::{Category, generate};
 use crate::cloud::{CaptureConfig, SurfaceModel, sample_state};
+use crate::decomposer::{Decomposer, PartCloud, StageTimes};
 use crate::device::DeviceChoice;
+use crate::graph::NameTable;
 use crate::graph::pose_rng;
 use crate::model::dvae::DvaeConfig;
 use crate::model::gine::Aggregation;
 use crate::model::mpnn::{Mpnn, MpnnConfig};
+use crate::train::run::RunConfig;
 use crate::train::tokens::{GroupedCloud, grouped_tensors};
 
 /// One measured case.
@@ -225,6 +228,107 @@ pub fn data(repeats: Repeats) -> BenchResult {
     }
 }
 
+/// decompose: end to end from a 1024-point labeled cloud of a 4-part cabinet (grouping, tokenizer, pooling,
+/// message passing, decoding), with the default run's shapes or the paper's tokenizer (`paper`). Weights are
+/// freshly initialised: the work is the same as a trained model's.
+pub fn decompose(
+    choice: DeviceChoice,
+    paper: bool,
+    repeats: Repeats,
+) -> crate::Result<(BenchResult, StageTimes)> {
+    let device = choice.device();
+    let mut config = RunConfig::new();
+    if paper {
+        config.tokenizer.model = DvaeConfig::new()
+            .with_encoder_hidden([128, 256, 512])
+            .with_encoder_dim(256)
+            .with_num_tokens(8192)
+            .with_token_dim(768)
+            .with_dgcnn_width(128)
+            .with_decoder_dim(256)
+            .with_decoder_mlp_hidden(1024)
+            .with_decoder_fold_hidden(512)
+            .with_point_scale(1.0);
+        config.gnn.model = config.gnn.model.clone().with_input_dim(768);
+    }
+    let names = NameTable::load(std::path::Path::new(&config.parts_data.name_table))?;
+    let decomposer = Decomposer::with_initial_weights(config, names, &device);
+    let cloud = four_part_cloud()?;
+    let mut total = StageTimes::default();
+    let mut runs = 0usize;
+    let mut failure = None;
+    let seconds = time(repeats, || match decomposer.decompose_timed(&cloud) {
+        Ok((_, t)) => {
+            runs += 1;
+            total.prepare += t.prepare;
+            total.grouping += t.grouping;
+            total.encode += t.encode;
+            total.pooling += t.pooling;
+            total.message_passing += t.message_passing;
+            total.decode += t.decode;
+        }
+        Err(e) => failure = Some(e),
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let n = runs.max(1) as f64;
+    let mean = StageTimes {
+        prepare: total.prepare / n,
+        grouping: total.grouping / n,
+        encode: total.encode / n,
+        pooling: total.pooling / n,
+        message_passing: total.message_passing / n,
+        decode: total.decode / n,
+    };
+    let which = if paper { "paper tokenizer" } else { "default" };
+    Ok((
+        BenchResult {
+            case: format!("decompose ({which})"),
+            device: format!("{choice:?}").to_lowercase(),
+            shape: format!(
+                "1024 points, 4 parts; ms: grouping {:.1}, encode {:.1}, pooling {:.1}, mpnn {:.1}, other {:.1}",
+                mean.grouping * 1e3,
+                mean.encode * 1e3,
+                mean.pooling * 1e3,
+                mean.message_passing * 1e3,
+                (mean.prepare + mean.decode) * 1e3
+            ),
+            seconds,
+            value: seconds * 1e3,
+            unit: "ms/object".into(),
+        },
+        mean,
+    ))
+}
+
+/// A captured cabinet with exactly four parts, in object units.
+fn four_part_cloud() -> crate::Result<PartCloud> {
+    let dir = std::env::temp_dir().join("artigraph-bench-decompose");
+    for index in 0..200 {
+        let object = generate(Category::StorageFurniture, index, 5);
+        object.write(&dir)?;
+        let model = SurfaceModel::load(&dir.join(&object.id))?;
+        if model.parts.parts.len() != 4 {
+            continue;
+        }
+        let mut rng = pose_rng(5, model.object.id(), 0);
+        let q = sample_state(&model.object, &mut rng);
+        let cloud = model.capture(&q, &CaptureConfig::new(), &mut rng)?;
+        let mut out = PartCloud::default();
+        for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
+            let s = cloud.scale as f32;
+            let c = cloud.centre.map(|v| v as f32);
+            out.push([p[0] * s + c[0], p[1] * s + c[1], p[2] * s + c[2]], l);
+        }
+        return Ok(out);
+    }
+    Err(crate::Error::Invalid {
+        path: dir,
+        problem: "no 4-part cabinet among the first 200 generated".into(),
+    })
+}
+
 /// Every case on each of `devices`.
 pub fn run_all(devices: &[DeviceChoice], quick: bool) -> Vec<BenchResult> {
     let repeats = Repeats::new(quick);
@@ -240,6 +344,15 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool) -> Vec<BenchResult> {
         }
         results.push(mpnn_infer(choice, repeats));
         results.push(dvae_train(choice, &dvae, repeats));
+        for paper in [false, true] {
+            if quick && paper {
+                continue;
+            }
+            match decompose(choice, paper, repeats) {
+                Ok((result, _)) => results.push(result),
+                Err(e) => eprintln!("decompose: {e}"),
+            }
+        }
     }
     results.push(data(repeats));
     results

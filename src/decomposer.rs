@@ -151,6 +151,19 @@ impl Decomposer {
         })
     }
 
+    /// A decomposer of `config`'s shapes with freshly initialised weights: its answers mean nothing, its timings
+    /// are those of a trained one (the benchmarks use it).
+    pub fn with_initial_weights(config: RunConfig, names: NameTable, device: &Device) -> Self {
+        Self {
+            pooling: config.pooling.init(),
+            tokenizer: config.tokenizer.model.init(device),
+            mpnn: config.gnn.model.init(device),
+            names,
+            device: device.clone(),
+            config,
+        }
+    }
+
     pub fn config(&self) -> &RunConfig {
         &self.config
     }
@@ -158,6 +171,17 @@ impl Decomposer {
     /// Names the parts of `cloud` and decodes its kinematic tree. Clouds larger than the model's point count are
     /// thinned by farthest-point sampling, keeping a point of every part; every point must be finite.
     pub fn decompose(&self, cloud: &PartCloud) -> Result<Decomposition> {
+        self.decompose_timed(cloud).map(|(d, _)| d)
+    }
+
+    /// [`decompose`](Self::decompose), with the seconds each stage took.
+    pub fn decompose_timed(&self, cloud: &PartCloud) -> Result<(Decomposition, StageTimes)> {
+        let mut times = StageTimes::default();
+        let mut clock = std::time::Instant::now();
+        let mut lap = |slot: &mut f64| {
+            *slot = clock.elapsed().as_secs_f64();
+            clock = std::time::Instant::now();
+        };
         let input = Path::new("<PartCloud>");
         let invalid = |problem: String| Error::Invalid {
             path: input.to_path_buf(),
@@ -221,7 +245,33 @@ impl Decomposer {
         let (points, _, _) = normalize_cloud(&wide)
             .ok_or_else(|| invalid("the cloud has no extent: all points coincide".into()))?;
 
-        let psi = self.part_embeddings(&points, &labels, num_parts);
+        lap(&mut times.prepare);
+        let model = &self.config.tokenizer.model;
+        let grouped = GroupedCloud::new(
+            points.clone(),
+            labels.clone(),
+            &model.grouping,
+            model.dgcnn_k,
+            self.config.tokenizer.seed,
+        );
+        lap(&mut times.grouping);
+        let (phi, _) = self.tokenizer.encode(&grouped_tensors(
+            std::slice::from_ref(&grouped),
+            &self.device,
+        ));
+        let _ = self.device.flush();
+        lap(&mut times.encode);
+        let [_, g, token_dim] = phi.dims();
+        let (_, psi) = self.pooling.forward(
+            cloud_tensor(&points, &self.device),
+            labels_tensor(&labels, &self.device),
+            members_tensor(&grouped, &self.device),
+            grouped.grouping.group_size,
+            num_parts,
+            phi.reshape([g, token_dim]),
+        );
+        let psi = host(psi);
+        lap(&mut times.pooling);
         let wanted = Features::of(&self.config.gnn.model).map_err(invalid)?;
         let (features, pair_features) = cloud_features(&points, &labels, num_parts, &psi, wanted);
         let dim = features.len() / num_parts;
@@ -254,6 +304,7 @@ impl Decomposer {
         let confidence: Vec<f32> = host(sigmoid(chi.clone().narrow(1, CONF, 1)));
         let type_probs: Vec<f32> = host(softmax(chi.clone().narrow(1, TYPE.start, 2), 1));
         let states: Vec<f32> = host(chi.narrow(1, STATE.start, 2));
+        lap(&mut times.message_passing);
 
         let lang_dim = self.names.dim();
         let parts = (0..num_parts)
@@ -304,37 +355,43 @@ impl Decomposer {
                 value,
             });
         }
-        Ok(Decomposition {
-            parts,
-            joints,
-            root,
-        })
+        lap(&mut times.decode);
+        Ok((
+            Decomposition {
+                parts,
+                joints,
+                root,
+            },
+            times,
+        ))
     }
+}
 
-    /// ψ: [num_parts, token_dim], row-major, for a normalised cloud with labels in 0..num_parts.
-    fn part_embeddings(&self, points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> Vec<f32> {
-        let model = &self.config.tokenizer.model;
-        let grouped = GroupedCloud::new(
-            points.to_vec(),
-            labels.to_vec(),
-            &model.grouping,
-            model.dgcnn_k,
-            self.config.tokenizer.seed,
-        );
-        let (phi, _) = self.tokenizer.encode(&grouped_tensors(
-            std::slice::from_ref(&grouped),
-            &self.device,
-        ));
-        let [_, g, dim] = phi.dims();
-        let (_, psi) = self.pooling.forward(
-            cloud_tensor(points, &self.device),
-            labels_tensor(labels, &self.device),
-            members_tensor(&grouped, &self.device),
-            grouped.grouping.group_size,
-            num_parts,
-            phi.reshape([g, dim]),
-        );
-        host(psi)
+/// Seconds per stage of one [`Decomposer::decompose_timed`] call.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StageTimes {
+    /// Checks, farthest-point thinning and normalisation.
+    pub prepare: f64,
+    /// FPS centres, kNN groups and the centres' neighbour graph.
+    pub grouping: f64,
+    /// The frozen tokenizer: φ per group.
+    pub encode: f64,
+    /// Chamfer pooling to ψ per part.
+    pub pooling: f64,
+    /// Node and pair features and the message-passing network.
+    pub message_passing: f64,
+    /// Names, the arborescence and the joints.
+    pub decode: f64,
+}
+
+impl StageTimes {
+    pub fn total(&self) -> f64 {
+        self.prepare
+            + self.grouping
+            + self.encode
+            + self.pooling
+            + self.message_passing
+            + self.decode
     }
 }
 

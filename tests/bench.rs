@@ -15,6 +15,7 @@ fn the_harness_runs_every_case() {
             "mpnn_train T=5",
             "mpnn_infer T=3",
             "dvae_train",
+            "decompose (default)",
             "data"
         ]
     );
