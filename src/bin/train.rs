@@ -108,5 +108,8 @@ fn main() -> Result<()> {
         "| {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.3} | {:.3} |",
         m.lang_acc, m.conf_acc, m.type_acc, m.rev_err_deg, m.pris_err_cm, m.edge_f1, m.tree_acc
     );
+    if let Some(bytes) = artigraph::progress::peak_memory_bytes() {
+        println!("\npeak memory {:.0} MiB", bytes as f64 / (1 << 20) as f64);
+    }
     Ok(())
 }
