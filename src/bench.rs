@@ -11,8 +11,8 @@ use crate::asset::synthetic::{Category, generate};
 use crate::cloud::{CaptureConfig, SurfaceModel, sample_state};
 use crate::decomposer::{Decomposer, PartCloud, StageTimes};
 use crate::device::DeviceChoice;
-use crate::graph::NameTable;
 use crate::graph::pose_rng;
+use crate::graph::{NameTable, candidate_pairs};
 use crate::model::dvae::DvaeConfig;
 use crate::model::gine::Aggregation;
 use crate::model::mpnn::{Mpnn, MpnnConfig};
@@ -79,14 +79,13 @@ pub fn paper_mpnn(iterations: usize) -> MpnnConfig {
 
 /// `graphs` complete graphs of `parts` parts: [2, graphs · parts · (parts − 1)] edge index.
 fn complete_graphs(graphs: usize, parts: usize, device: &Device) -> Tensor<2, Int> {
+    let pairs = candidate_pairs(parts);
     let mut sources = Vec::new();
     let mut targets = Vec::new();
     for g in 0..graphs {
-        for i in 0..parts {
-            for j in (0..parts).filter(|&j| j != i) {
-                sources.push((g * parts + i) as i64);
-                targets.push((g * parts + j) as i64);
-            }
+        for &[i, j] in &pairs {
+            sources.push((g * parts + i as usize) as i64);
+            targets.push((g * parts + j as usize) as i64);
         }
     }
     let e = sources.len();

@@ -30,8 +30,8 @@ use burn::tensor::activation::{sigmoid, softmax};
 
 use crate::cloud::{PAIR_GEOMETRY_DIM, farthest_point_sampling, normalize_cloud};
 use crate::error::{Error, Result};
-use crate::eval::arborescence::max_spanning_arborescence;
-use crate::graph::{JointType, NameTable};
+use crate::eval::arborescence::decode_parents;
+use crate::graph::{JointType, NameTable, candidate_pairs};
 use crate::model::dvae::DiscreteVae;
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::mpnn::Mpnn;
@@ -275,13 +275,7 @@ impl Decomposer {
         let wanted = Features::of(&self.config.gnn.model).map_err(invalid)?;
         let (features, pair_features) = cloud_features(&points, &labels, num_parts, &psi, wanted);
         let dim = features.len() / num_parts;
-        let pairs: Vec<[u32; 2]> = (0..num_parts as u32)
-            .flat_map(|i| {
-                (0..num_parts as u32)
-                    .filter(move |&j| j != i)
-                    .map(move |j| [i, j])
-            })
-            .collect();
+        let pairs = candidate_pairs(num_parts);
         let edges = pairs.len();
         let edge_index: Vec<i64> = pairs
             .iter()
@@ -319,11 +313,7 @@ impl Decomposer {
                 }
             })
             .collect();
-        let mut scores = vec![f32::NEG_INFINITY; num_parts * num_parts];
-        for (e, &[i, j]) in pairs.iter().enumerate() {
-            scores[i as usize * num_parts + j as usize] = confidence[e];
-        }
-        let parents = max_spanning_arborescence(num_parts, &scores);
+        let parents = decode_parents(num_parts, &pairs, &confidence);
         let mut joints = Vec::new();
         let mut root = None;
         for (child, parent) in parents.iter().enumerate() {

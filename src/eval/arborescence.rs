@@ -2,6 +2,16 @@
 //! best-scoring set of parent → child edges in which every part but one root has exactly one parent and there is
 //! no cycle, so the answer is always a valid kinematic tree.
 
+/// The parents decoded from the confidences of candidate pairs (`confidence[e]` for `pairs[e]`, parent first);
+/// pairs not listed are impossible edges.
+pub fn decode_parents(n: usize, pairs: &[[u32; 2]], confidence: &[f32]) -> Vec<Option<usize>> {
+    let mut scores = vec![f32::NEG_INFINITY; n * n];
+    for (&[i, j], &c) in pairs.iter().zip(confidence) {
+        scores[i as usize * n + j as usize] = c;
+    }
+    max_spanning_arborescence(n, &scores)
+}
+
 /// The parent of every node (`None` for the root) in the maximum spanning arborescence of `scores`, where
 /// `scores[i * n + j]` is the score of the edge i → j (i the parent). Every node is tried as the root and the best
 /// tree kept, so the root is decoded too. Non-finite scores are treated as impossible edges.

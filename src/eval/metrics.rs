@@ -1,7 +1,7 @@
 //! The paper's metrics, defined once: lang acc, conf acc, type acc, rev err (degrees), pris err (cm), plus
 //! edge_f1 and tree_acc on the joints decoded as a maximum spanning arborescence.
 
-use super::arborescence::max_spanning_arborescence;
+use super::arborescence::decode_parents;
 use crate::graph::{GraphSample, JointType, NameTable, pair_index};
 
 /// The model's answer for one object, on the host, in the sample's node and pair order.
@@ -108,11 +108,8 @@ impl MetricsAccumulator {
             }
         }
         // Joints decoded as the maximum spanning arborescence of the confidences.
-        let mut scores = vec![f32::NEG_INFINITY; n * n];
-        for (e, &[i, j]) in sample.edge_index.iter().enumerate() {
-            scores[i as usize * n + j as usize] = sigmoid(prediction.conf_logit[e]);
-        }
-        let parents = max_spanning_arborescence(n, &scores);
+        let confidence: Vec<f32> = prediction.conf_logit.iter().map(|&z| sigmoid(z)).collect();
+        let parents = decode_parents(n, &sample.edge_index, &confidence);
         let (mut tp, mut fp) = (0, 0);
         for (j, parent) in parents.iter().enumerate() {
             if let Some(i) = *parent {

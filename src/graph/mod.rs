@@ -11,4 +11,4 @@ pub use dataset::{
     pose_rng, split_instances, stable_hash,
 };
 pub use names::{DEFAULT_NAME_TABLE, NameTable, cosine};
-pub use sample::{EdgeTarget, GraphSample, JointType, pair_index};
+pub use sample::{EdgeTarget, GraphSample, JointType, candidate_pairs, pair_index};

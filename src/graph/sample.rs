@@ -87,13 +87,7 @@ impl GraphSample {
             range: None,
         };
         let mut edges = vec![unconnected; num_nodes * num_nodes.saturating_sub(1)];
-        let edge_index: Vec<[u32; 2]> = (0..num_nodes)
-            .flat_map(|i| {
-                (0..num_nodes)
-                    .filter(move |&j| j != i)
-                    .map(move |j| [i as u32, j as u32])
-            })
-            .collect();
+        let edge_index = candidate_pairs(num_nodes);
         for edge in &model.parts.edges {
             let (i, j) = (node_of_part[edge.parent], node_of_part[edge.child]);
             let target = &mut edges[pair_index(num_nodes, i, j)];
@@ -126,7 +120,18 @@ impl GraphSample {
     }
 }
 
-/// Position of the ordered pair (i, j), i != j, in the row-major list of candidate edges.
+/// Every ordered pair (i, j), i != j, row-major: the candidate edges of a part graph.
+pub fn candidate_pairs(num_nodes: usize) -> Vec<[u32; 2]> {
+    (0..num_nodes as u32)
+        .flat_map(|i| {
+            (0..num_nodes as u32)
+                .filter(move |&j| j != i)
+                .map(move |j| [i, j])
+        })
+        .collect()
+}
+
+/// The row of pair (i, j) in [`candidate_pairs`]' order.
 pub fn pair_index(num_nodes: usize, i: usize, j: usize) -> usize {
     debug_assert!(i != j && i < num_nodes && j < num_nodes);
     i * (num_nodes - 1) + if j > i { j - 1 } else { j }
