@@ -23,7 +23,7 @@
 //! # }
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use burn::prelude::*;
 use burn::tensor::activation::{sigmoid, softmax};
@@ -36,10 +36,9 @@ use crate::model::dvae::DiscreteVae;
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::mpnn::Mpnn;
 use crate::model::pooling::ChamferPooling;
-use crate::train::dvae::{TOKENIZER_FILE, load_tokenizer, tokenizer_dir};
 use crate::train::embeddings::{cloud_tensor, labels_tensor, members_tensor};
-use crate::train::gnn::{Features, GNN_FILE, cloud_features, load_gnn};
-use crate::train::run::{NAMES_FILE, RunConfig};
+use crate::train::gnn::{Features, cloud_features};
+use crate::train::run::{RunConfig, TrainedRun};
 use crate::train::tokens::{GroupedCloud, grouped_tensors};
 
 /// Points with one part label each, in object units (metres for synthetic objects). Labels are arbitrary
@@ -116,38 +115,14 @@ impl Decomposer {
     /// Loads `<run_dir>/config.json`, the tokenizer and the GNN checkpoints and the run's name table. A checkpoint
     /// that does not fit the config is an error naming the file.
     pub fn load(run_dir: impl AsRef<Path>, device: &Device) -> Result<Self> {
-        let run_dir = run_dir.as_ref();
-        let config = RunConfig::load(&run_dir.join("config.json"))?;
-        let tokenizer = load_tokenizer(
-            &tokenizer_dir(run_dir).join(TOKENIZER_FILE),
-            &config.tokenizer.model,
-            device,
-        )?;
-        let gnn = load_gnn(&run_dir.join("gnn").join(GNN_FILE), &config.gnn, device)?;
-        let own_names = run_dir.join(NAMES_FILE);
-        let names_path = if own_names.exists() {
-            own_names
-        } else {
-            PathBuf::from(&config.parts_data.name_table)
-        };
-        let names = NameTable::load(&names_path)?;
-        if names.dim() != config.gnn.model.lang_dim {
-            return Err(Error::Invalid {
-                path: names_path,
-                problem: format!(
-                    "name embeddings have dimension {} but the GNN's language head gives {}",
-                    names.dim(),
-                    config.gnn.model.lang_dim
-                ),
-            });
-        }
+        let run = TrainedRun::load(run_dir.as_ref(), device)?;
         Ok(Self {
-            pooling: config.pooling.init(),
-            tokenizer,
-            mpnn: gnn.mpnn,
-            names,
+            pooling: run.config.pooling.init(),
+            tokenizer: run.tokenizer,
+            mpnn: run.gnn.mpnn,
+            names: run.names,
             device: device.clone(),
-            config,
+            config: run.config,
         })
     }
 

@@ -9,12 +9,12 @@ use super::report::ReportRow;
 use crate::asset::{load_geometry, load_object, object_dirs};
 use crate::cloud::SurfaceModel;
 use crate::error::Error;
-use crate::graph::{GraphDataset, NameTable};
-use crate::train::dvae::{TOKENIZER_FILE, group_dataset, load_tokenizer, tokenizer_dir};
+use crate::graph::GraphDataset;
+use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
-use crate::train::gnn::{GNN_FILE, PartDataset, evaluate_gnn, load_gnn};
+use crate::train::gnn::{GNN_FILE, PartDataset, evaluate_gnn};
 use crate::train::run::{
-    NAMES_FILE, RunConfig, ensure_data, ensure_gnn, ensure_gnn_in, ensure_part_embeddings,
+    RunConfig, TrainedRun, ensure_data, ensure_gnn, ensure_gnn_in, ensure_part_embeddings,
     ensure_tokenizer, features_of, save_run_config,
 };
 
@@ -33,30 +33,14 @@ pub struct DataEvaluation {
     pub skipped: Vec<SkippedObject>,
 }
 
-fn run_config(run_dir: &Path) -> crate::Result<RunConfig> {
-    let mut config = RunConfig::load(&run_dir.join("config.json"))?;
-    config.run_dir = run_dir.display().to_string();
-    Ok(config)
-}
-
-fn name_table(config: &RunConfig) -> crate::Result<NameTable> {
-    let own = config.run_dir().join(NAMES_FILE);
-    if own.exists() {
-        NameTable::load(&own)
-    } else {
-        NameTable::load(Path::new(&config.parts_data.name_table))
-    }
-}
-
 /// The run's test-split metrics (what `train` wrote to `metrics.json`), recomputed from its checkpoints.
 pub fn evaluate_run(run_dir: &Path, device: &Device) -> crate::Result<ReportRow> {
-    let config = run_config(run_dir)?;
-    let (tokenizer, _) = ensure_tokenizer(&config, device, false)?;
-    let parts = ensure_part_embeddings(&config, &tokenizer, device)?;
-    let gnn = load_gnn(&run_dir.join("gnn").join(GNN_FILE), &config.gnn, device)?;
-    let features = features_of(&config, &config.gnn)?;
+    let run = TrainedRun::load(run_dir, device)?;
+    let config = &run.config;
+    let parts = ensure_part_embeddings(config, &run.tokenizer, device)?;
+    let features = features_of(config, &config.gnn)?;
     let test = PartDataset::new(&parts.splits.test, &parts.test, features);
-    let metrics = evaluate_gnn(&gnn, &test, Arc::new(name_table(&config)?), device);
+    let metrics = evaluate_gnn(&run.gnn, &test, Arc::new(run.names), device);
     Ok(ReportRow {
         label: format!("{} (test split)", run_dir.display()),
         group: None,
@@ -81,14 +65,12 @@ pub fn evaluate_data(
     poses: usize,
     device: &Device,
 ) -> crate::Result<DataEvaluation> {
-    let config = run_config(run_dir)?;
-    let table = name_table(&config)?;
-    let tokenizer = load_tokenizer(
-        &tokenizer_dir(run_dir).join(TOKENIZER_FILE),
-        &config.tokenizer.model,
-        device,
-    )?;
-    let gnn = load_gnn(&run_dir.join("gnn").join(GNN_FILE), &config.gnn, device)?;
+    let TrainedRun {
+        config,
+        tokenizer,
+        gnn,
+        names: table,
+    } = TrainedRun::load(run_dir, device)?;
     let features = features_of(&config, &config.gnn)?;
     let mut skipped = Vec::new();
     let mut samples = GraphDataset::default();

@@ -10,7 +10,7 @@ use super::dvae::{
 };
 use super::embeddings::{PartEmbeddings, cache_key, cached_part_embeddings};
 use super::gnn::{
-    Features, GNN_FILE, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn,
+    Features, GNN_FILE, GnnModel, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn,
 };
 use crate::asset::synthetic::{Category, instance_id, write_dataset};
 use crate::asset::{load_object, object_dirs};
@@ -289,4 +289,50 @@ pub fn ensure_gnn_in(
     let json = serde_json::to_string_pretty(&metrics).unwrap_or_default();
     write_atomic(&dir.join("metrics.json"), json.as_bytes())?;
     Ok(metrics)
+}
+
+/// A trained run read back from its folder: its config (with `run_dir` set to that folder), the tokenizer, the
+/// GNN and the run's name table (its own `names.json`, else the config's). A checkpoint that does not fit the
+/// config, or a name table of another dimension than the language head, is an error naming the file.
+pub struct TrainedRun {
+    pub config: RunConfig,
+    pub tokenizer: DiscreteVae,
+    pub gnn: GnnModel,
+    pub names: NameTable,
+}
+
+impl TrainedRun {
+    pub fn load(run_dir: &Path, device: &Device) -> crate::Result<Self> {
+        let mut config = RunConfig::load(&run_dir.join("config.json"))?;
+        config.run_dir = run_dir.display().to_string();
+        let tokenizer = load_tokenizer(
+            &tokenizer_dir(run_dir).join(TOKENIZER_FILE),
+            &config.tokenizer.model,
+            device,
+        )?;
+        let gnn = load_gnn(&run_dir.join("gnn").join(GNN_FILE), &config.gnn, device)?;
+        let own_names = run_dir.join(NAMES_FILE);
+        let names_path = if own_names.exists() {
+            own_names
+        } else {
+            PathBuf::from(&config.parts_data.name_table)
+        };
+        let names = NameTable::load(&names_path)?;
+        if names.dim() != config.gnn.model.lang_dim {
+            return Err(Error::Invalid {
+                path: names_path,
+                problem: format!(
+                    "name embeddings have dimension {} but the GNN's language head gives {}",
+                    names.dim(),
+                    config.gnn.model.lang_dim
+                ),
+            });
+        }
+        Ok(Self {
+            config,
+            tokenizer,
+            gnn,
+            names,
+        })
+    }
 }
