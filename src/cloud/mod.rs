@@ -11,5 +11,7 @@ pub use capture::{CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud};
 pub use fps::farthest_point_sampling;
 pub use group::{Grouping, GroupingConfig, knn};
 pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
-pub use part_geometry::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, part_geometry};
+pub use part_geometry::{
+    PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, pair_geometry_with, part_geometry,
+};
 pub use surface::SurfaceSampler;

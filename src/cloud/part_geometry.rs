@@ -73,6 +73,12 @@ pub const PAIR_GEOMETRY_DIM: usize = 5;
 /// [num_parts · (num_parts − 1), PAIR_GEOMETRY_DIM] over the ordered pairs (i, j), i ≠ j, row-major, in cloud
 /// units. Parts joined by a joint touch: the distances tell a handle's drawer from its neighbour's.
 pub fn pair_geometry(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> Vec<f32> {
+    pair_geometry_with(points, labels, &part_geometry(points, labels, num_parts))
+}
+
+/// [`pair_geometry`] given the cloud's [`part_geometry`], which holds the centroids, when it is at hand.
+pub fn pair_geometry_with(points: &[[f32; 3]], labels: &[u32], geometry: &[f32]) -> Vec<f32> {
+    let num_parts = geometry.len() / PART_GEOMETRY_DIM;
     let part_of = |l: u32| (l as usize) < num_parts;
     // nearest[p · K + k]: point p's squared distance to the nearest point of part k.
     let mut nearest = vec![f32::INFINITY; points.len() * num_parts];
@@ -86,7 +92,6 @@ pub fn pair_geometry(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> V
             }
         }
     }
-    let geometry = part_geometry(points, labels, num_parts);
     let mut min = vec![f32::INFINITY; num_parts * num_parts];
     let mut sum = vec![0f64; num_parts * num_parts];
     let mut count = vec![0usize; num_parts];

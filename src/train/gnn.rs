@@ -17,7 +17,7 @@ use super::embeddings::PartEmbeddings;
 use super::learner::{latest_checkpoint, resume_and_render};
 use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
-use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, part_geometry};
+use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry_with, part_geometry};
 use crate::error::Error;
 use crate::eval::batch_metrics::{BatchFigures, batch_figures};
 use crate::eval::metrics::{DecompositionMetrics, MetricsAccumulator, ObjectPrediction};
@@ -110,8 +110,13 @@ pub fn cloud_features(
     psi: &[f32],
     features: Features,
 ) -> (Vec<f32>, Vec<f32>) {
+    if !features.part && !features.pairs {
+        return (psi.to_vec(), Vec::new());
+    }
+    // One part geometry serves both: the node features and the pairs' centroid offsets.
+    let geo = part_geometry(points, labels, num_nodes);
     let pairs = if features.pairs {
-        pair_geometry(points, labels, num_nodes)
+        pair_geometry_with(points, labels, &geo)
     } else {
         Vec::new()
     };
@@ -119,7 +124,6 @@ pub fn cloud_features(
         return (psi.to_vec(), pairs);
     }
     let dim = psi.len() / num_nodes.max(1);
-    let geo = part_geometry(points, labels, num_nodes);
     let nodes = (0..num_nodes)
         .flat_map(|k| {
             psi[k * dim..(k + 1) * dim]
