@@ -96,17 +96,23 @@ pub fn ensure_data(data: &DatasetConfig, generate: &GenerateConfig) -> crate::Re
     } else {
         data.categories.clone()
     };
+    // The categories already in the root, read once, and only when some wanted category is not synthetic.
+    let scan = wanted.iter().any(|name| Category::parse(name).is_none()) && root.is_dir();
+    let present: Vec<String> = if scan {
+        object_dirs(root)?
+            .iter()
+            .filter_map(|dir| load_object(dir).ok())
+            .map(|o| category_key(o.category()))
+            .collect()
+    } else {
+        Vec::new()
+    };
     let mut synthetic = Vec::new();
     for name in &wanted {
         match Category::parse(name) {
             Some(category) => synthetic.push(category),
             None => {
-                let present = root.is_dir()
-                    && object_dirs(root)?.iter().any(|dir| {
-                        load_object(dir)
-                            .is_ok_and(|o| category_key(o.category()) == category_key(name))
-                    });
-                if !present {
+                if !present.contains(&category_key(name)) {
                     return Err(Error::Invalid {
                         path: root.to_path_buf(),
                         problem: format!(
