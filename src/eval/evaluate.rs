@@ -9,7 +9,7 @@ use super::report::ReportRow;
 use crate::asset::{load_geometry, load_object, object_dirs};
 use crate::cloud::SurfaceModel;
 use crate::error::Error;
-use crate::graph::GraphDataset;
+use crate::graph::{GraphDataset, GraphSample};
 use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
 use crate::train::gnn::{GNN_FILE, PartDataset, evaluate_gnn};
@@ -51,7 +51,11 @@ pub fn evaluate_run(run_dir: &Path, device: &Device) -> crate::Result<ReportRow>
 }
 
 fn count_objects(data: &GraphDataset) -> usize {
-    let mut ids: Vec<&str> = data.samples.iter().map(|s| s.object_id.as_str()).collect();
+    distinct_objects(data.samples.iter())
+}
+
+fn distinct_objects<'a>(samples: impl Iterator<Item = &'a GraphSample>) -> usize {
+    let mut ids: Vec<&str> = samples.map(|s| s.object_id.as_str()).collect();
     ids.sort_unstable();
     ids.dedup();
     ids.len()
@@ -125,13 +129,10 @@ pub fn evaluate_data(
             .filter(|i| i.sample.category == category)
             .cloned()
             .collect();
-        let subset = GraphDataset {
-            samples: items.iter().map(|i| i.sample.clone()).collect(),
-        };
         rows.push(ReportRow {
             label: category,
             group: None,
-            objects: count_objects(&subset),
+            objects: distinct_objects(items.iter().map(|i| &i.sample)),
             samples: items.len(),
             metrics: evaluate_gnn(&gnn, &PartDataset { items }, table.clone(), device),
         });
