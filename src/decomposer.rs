@@ -28,7 +28,7 @@ use std::path::Path;
 use burn::prelude::*;
 use burn::tensor::activation::{sigmoid, softmax};
 
-use crate::cloud::{PAIR_GEOMETRY_DIM, farthest_point_sampling, normalize_cloud};
+use crate::cloud::{PAIR_GEOMETRY_DIM, normalize_cloud, part_seeded_fps};
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
 use crate::graph::{JointType, NameTable, candidate_pairs};
@@ -144,7 +144,7 @@ impl Decomposer {
     }
 
     /// Names the parts of `cloud` and decodes its kinematic tree. Clouds larger than the model's point count are
-    /// thinned by farthest-point sampling, keeping a point of every part; every point must be finite.
+    /// thinned by farthest-point sampling, keeping the capture's floor of points on every part; every point must be finite.
     pub fn decompose(&self, cloud: &PartCloud) -> Result<Decomposition> {
         self.decompose_timed(cloud).map(|(d, _)| d)
     }
@@ -202,13 +202,20 @@ impl Decomposer {
             .map(|l| part_labels.partition_point(|p| p < l) as u32)
             .collect();
 
-        // Thin to the model's point count, one FPS seed per part.
-        let num_points = self.config.parts_data.capture.num_points;
+        // Thin to the model's point count as its training clouds were: every part keeps its floor of points.
+        let capture = &self.config.parts_data.capture;
+        let num_points = capture.num_points;
         let (points, labels) = if cloud.points.len() > num_points && num_points >= num_parts {
-            let seeds: Vec<usize> = (0..num_parts as u32)
-                .filter_map(|k| dense.iter().position(|&l| l == k))
-                .collect();
-            let keep = farthest_point_sampling(&cloud.points, num_points, &seeds);
+            let mut keep = part_seeded_fps(
+                &cloud.points,
+                &dense,
+                num_parts,
+                num_points,
+                capture.min_part_points,
+            );
+            // Input order: FPS takes the parts' seeds in label order, and renaming the labels must not change
+            // which point the grouping starts from.
+            keep.sort_unstable();
             (
                 keep.iter().map(|&i| cloud.points[i]).collect::<Vec<_>>(),
                 keep.iter().map(|&i| dense[i]).collect::<Vec<_>>(),

@@ -1,11 +1,11 @@
-//! Labeled clouds: every part keeps a point, labels are a fresh permutation, points sit in the unit sphere.
+//! Labeled clouds: every part keeps its floor of points, labels are a fresh permutation, points sit in the unit sphere.
 
 mod common;
 
 use std::collections::BTreeSet;
 
 use artigraph::asset::synthetic::Category;
-use artigraph::cloud::{CaptureConfig, farthest_point_sampling, sample_state};
+use artigraph::cloud::{CaptureConfig, farthest_point_sampling, part_seeded_fps, sample_state};
 use artigraph::graph::pose_rng;
 
 #[test]
@@ -23,6 +23,53 @@ fn every_part_gets_a_point_even_in_a_tiny_cloud() {
             assert_eq!(seen.len(), model.parts.parts.len(), "{}", model.object.id());
         }
     }
+}
+
+#[test]
+fn every_part_keeps_its_floor_of_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let capture = CaptureConfig::new().with_num_points(96);
+    for index in 0..6 {
+        let model = common::synthetic_model(dir.path(), Category::StorageFurniture, index, 5);
+        let mut rng = pose_rng(3, model.object.id(), 0);
+        let q = sample_state(&model.object, &mut rng);
+        let cloud = model.capture(&q, &capture, &mut rng).unwrap();
+        for part in 0..model.parts.parts.len() as u32 {
+            let count = cloud.labels.iter().filter(|&&l| l == part).count();
+            assert!(
+                count >= capture.min_part_points,
+                "{}: part {part} has {count} points",
+                model.object.id()
+            );
+        }
+    }
+}
+
+#[test]
+fn part_seeded_fps_keeps_every_part_and_distinct_points() {
+    // 200 points of part 0 on a line, 3 of part 1 far away, 20 of part 2 near the start of the line.
+    let mut points: Vec<[f32; 3]> = (0..200).map(|i| [i as f32 * 0.01, 0.0, 0.0]).collect();
+    let mut labels = vec![0u32; 200];
+    points.extend((0..3).map(|i| [5.0, i as f32 * 0.01, 0.0]));
+    labels.extend([1; 3]);
+    points.extend((0..20).map(|i| [0.0, 0.001 * i as f32, 0.1]));
+    labels.extend([2; 20]);
+    let keep = part_seeded_fps(&points, &labels, 3, 30, 8);
+    assert_eq!(keep.len(), 30);
+    let distinct: BTreeSet<usize> = keep.iter().copied().collect();
+    assert_eq!(distinct.len(), 30, "indices are distinct");
+    let count = |part: u32| keep.iter().filter(|&&i| labels[i] == part).count();
+    assert_eq!(
+        count(1),
+        3,
+        "a part with fewer points than the floor keeps them all"
+    );
+    assert!(count(2) >= 8, "part 2 kept {}", count(2));
+    assert!(count(0) >= 8, "part 0 kept {}", count(0));
+    // A cloud too small for the floor still keeps a point of every part.
+    let tiny = part_seeded_fps(&points, &labels, 3, 4, 8);
+    assert_eq!(tiny.len(), 4);
+    assert!((0..3).all(|p| tiny.iter().any(|&i| labels[i] == p)));
 }
 
 #[test]
@@ -153,9 +200,12 @@ fn pair_geometry_measures_offsets_and_gaps_in_pair_order() {
         let e = pair_index(3, i, j);
         g[e * PAIR_GEOMETRY_DIM..(e + 1) * PAIR_GEOMETRY_DIM].to_vec()
     };
-    // 0 → 1: offset 3 − 0.5, gap 2 (from x = 1), mean distance of 1's points to part 0: 2.
-    assert_eq!(row(0, 1), vec![2.5, 0.0, 0.0, 2.0, 2.0]);
+    // 0 → 1: offset 3 − 0.5, gap 2 (from x = 1), mean distance of 1's points to part 0: 2; part 0 is 1's
+    // closest candidate parent, so both relative distances are 0.
+    assert_eq!(row(0, 1), vec![2.5, 0.0, 0.0, 2.0, 2.0, 0.0, 0.0]);
     // 1 → 0: the gap is symmetric; the mean distance of 0's points to part 1 is (3 + 2) / 2.
-    assert_eq!(row(1, 0), vec![-2.5, 0.0, 0.0, 2.0, 2.5]);
-    assert_eq!(row(1, 2), vec![7.0, 0.0, 0.0, 7.0, 7.0]);
+    assert_eq!(row(1, 0), vec![-2.5, 0.0, 0.0, 2.0, 2.5, 0.0, 0.0]);
+    assert_eq!(row(1, 2), vec![7.0, 0.0, 0.0, 7.0, 7.0, 0.0, 0.0]);
+    // 0 → 2: gap 9 and mean 9, each 2 more than from part 1, 2's closest candidate.
+    assert_eq!(row(0, 2), vec![9.5, 0.0, 0.0, 9.0, 9.0, 2.0, 2.0]);
 }

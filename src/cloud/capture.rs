@@ -6,7 +6,7 @@ use burn::config::Config;
 use nalgebra::{Point3, Vector3};
 use rand::seq::SliceRandom;
 
-use super::fps::farthest_point_sampling;
+use super::fps::part_seeded_fps;
 use super::kinematics::forward_kinematics;
 use super::surface::SurfaceSampler;
 use crate::asset::{ArticulatedObject, PartGraph, TriMesh, load_geometry, load_object};
@@ -20,6 +20,10 @@ pub struct CaptureConfig {
     /// Surface samples drawn per kept point before farthest-point sampling.
     #[config(default = 4)]
     pub oversample: usize,
+    /// Points every part keeps at least (fewer when the cloud cannot hold that many of every part). With area
+    /// weighting alone a handle often got one point, and every remaining connectivity error was such a handle.
+    #[config(default = 8)]
+    pub min_part_points: usize,
 }
 
 /// One cloud: points centred and scaled into the unit sphere, with a class-agnostic part label per point.
@@ -83,7 +87,7 @@ impl SurfaceModel {
     }
 
     /// Samples the surface in joint state `q`, keeps `num_points` by farthest-point sampling with every part
-    /// keeping at least one point, normalises into the unit sphere and labels the parts in a random order.
+    /// keeping at least `min_part_points`, normalises into the unit sphere and labels the parts in a random order.
     pub fn capture(
         &self,
         q: &[f64],
@@ -110,19 +114,25 @@ impl SurfaceModel {
             .sum();
         let mut raw: Vec<Point3<f64>> = Vec::with_capacity(raw_total + num_parts);
         let mut raw_part = Vec::with_capacity(raw_total + num_parts);
-        let mut seeds = Vec::with_capacity(num_parts);
+        // Enough raw samples on every part for its floor of points to be spread by FPS too.
+        let floor = config.min_part_points.max(1) * config.oversample.max(1);
         for (k, part) in self.parts.parts.iter().enumerate() {
             let sampler = &self.samplers[part.link];
-            let n = ((raw_total as f64 * sampler.area() / total_area).round() as usize).max(1);
-            seeds.push(raw.len());
+            let n = ((raw_total as f64 * sampler.area() / total_area).round() as usize).max(floor);
             sampler.sample_into(&self.meshes[part.link], &poses[part.link], n, rng, &mut raw);
-            raw_part.resize(raw.len(), k);
+            raw_part.resize(raw.len(), k as u32);
         }
         let raw32: Vec<[f32; 3]> = raw
             .iter()
             .map(|p| [p.x as f32, p.y as f32, p.z as f32])
             .collect();
-        let keep = farthest_point_sampling(&raw32, config.num_points, &seeds);
+        let keep = part_seeded_fps(
+            &raw32,
+            &raw_part,
+            num_parts,
+            config.num_points,
+            config.min_part_points,
+        );
 
         let kept: Vec<[f64; 3]> = keep.iter().map(|&i| raw[i].coords.into()).collect();
         let (points, centre, scale) = normalize_cloud(&kept).ok_or_else(|| Error::Invalid {
@@ -135,7 +145,10 @@ impl SurfaceModel {
         for (label, &part) in label_part.iter().enumerate() {
             label_of_part[part] = label as u32;
         }
-        let labels = keep.iter().map(|&i| label_of_part[raw_part[i]]).collect();
+        let labels = keep
+            .iter()
+            .map(|&i| label_of_part[raw_part[i] as usize])
+            .collect();
         Ok(LabeledCloud {
             points,
             labels,

@@ -41,3 +41,36 @@ pub fn farthest_point_sampling(points: &[[f32; 3]], n: usize, seeds: &[usize]) -
     }
     picked
 }
+
+/// Farthest-point sampling of `n` points in which every part keeps at least `per_part` of its points (all of
+/// them when it has fewer, and fewer each when `n` cannot hold `per_part` of every part). Each part's share is
+/// picked first by farthest-point sampling within the part. A part of one point has no shape to name and no
+/// extent to tell which neighbour it hangs on.
+///
+/// # Shapes
+/// `points`, `labels`: [num_points]; labels in 0..num_parts; returns [min(n, num_points)].
+pub fn part_seeded_fps(
+    points: &[[f32; 3]],
+    labels: &[u32],
+    num_parts: usize,
+    n: usize,
+    per_part: usize,
+) -> Vec<usize> {
+    let per_part = per_part.min(n / num_parts.max(1)).max(1);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); num_parts];
+    for (i, &l) in labels.iter().enumerate() {
+        if let Some(m) = members.get_mut(l as usize) {
+            m.push(i);
+        }
+    }
+    let mut seeds = Vec::with_capacity(num_parts * per_part);
+    for part in members.iter().filter(|m| !m.is_empty()) {
+        let own: Vec<[f32; 3]> = part.iter().map(|&i| points[i]).collect();
+        seeds.extend(
+            farthest_point_sampling(&own, per_part, &[])
+                .into_iter()
+                .map(|k| part[k]),
+        );
+    }
+    farthest_point_sampling(points, n, &seeds)
+}

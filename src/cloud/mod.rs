@@ -8,7 +8,7 @@ mod part_geometry;
 mod surface;
 
 pub use capture::{CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud};
-pub use fps::farthest_point_sampling;
+pub use fps::{farthest_point_sampling, part_seeded_fps};
 pub use group::{Grouping, GroupingConfig, knn};
 pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
 pub use part_geometry::{

@@ -66,9 +66,11 @@ pub fn part_geometry(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> V
     out
 }
 
-/// Centroid offset c_j − c_i (3), the smallest distance between the two parts' points (1), and the mean distance
-/// from j's points to part i (1).
-pub const PAIR_GEOMETRY_DIM: usize = 5;
+/// Centroid offset c_j − c_i (3), the smallest distance between the two parts' points (1), the mean distance
+/// from j's points to part i (1), and the last two less their minimum over every candidate parent i of j (2).
+/// The relative pair says how i compares with j's other candidates: a part hangs on the one it touches most, and
+/// a per-pair network cannot see the competition otherwise.
+pub const PAIR_GEOMETRY_DIM: usize = 7;
 
 /// [num_parts · (num_parts − 1), PAIR_GEOMETRY_DIM] over the ordered pairs (i, j), i ≠ j, row-major, in cloud
 /// units. Parts joined by a joint touch: the distances tell a handle's drawer from its neighbour's.
@@ -107,6 +109,21 @@ pub fn pair_geometry_with(points: &[[f32; 3]], labels: &[u32], geometry: &[f32])
             sum[i * num_parts + j] += d as f64;
         }
     }
+    // min(i, j) is symmetric: each direction saw the other's points.
+    let gap = |i: usize, j: usize| {
+        let m = min[i * num_parts + j].min(min[j * num_parts + i]);
+        if m.is_finite() { m } else { 0.0 }
+    };
+    let mean = |i: usize, j: usize| (sum[i * num_parts + j] / count[j].max(1) as f64) as f32;
+    // The closest candidate parent of each j, by either distance.
+    let best = |j: usize, f: &dyn Fn(usize, usize) -> f32| {
+        (0..num_parts)
+            .filter(|&i| i != j)
+            .map(|i| f(i, j))
+            .fold(f32::INFINITY, f32::min)
+    };
+    let best_gap: Vec<f32> = (0..num_parts).map(|j| best(j, &gap)).collect();
+    let best_mean: Vec<f32> = (0..num_parts).map(|j| best(j, &mean)).collect();
     let mut out = Vec::with_capacity(num_parts * num_parts.saturating_sub(1) * PAIR_GEOMETRY_DIM);
     for i in 0..num_parts {
         for j in (0..num_parts).filter(|&j| j != i) {
@@ -114,10 +131,8 @@ pub fn pair_geometry_with(points: &[[f32; 3]], labels: &[u32], geometry: &[f32])
             for a in 0..3 {
                 out.push(geometry[cj + a] - geometry[ci + a]);
             }
-            // min(i, j) is symmetric: each direction saw the other's points.
-            let m = min[i * num_parts + j].min(min[j * num_parts + i]);
-            out.push(if m.is_finite() { m } else { 0.0 });
-            out.push((sum[i * num_parts + j] / count[j].max(1) as f64) as f32);
+            let (g, m) = (gap(i, j), mean(i, j));
+            out.extend([g, m, g - best_gap[j], m - best_mean[j]]);
         }
     }
     out

@@ -28,8 +28,8 @@ pub struct MpnnConfig {
     #[config(default = 3)]
     pub iterations: usize,
     /// g_ij beside [x_i, x_j, e_ij] in every edge update ([`crate::cloud::PAIR_GEOMETRY_DIM`] values: centroid
-    /// offset and distances between the two parts), or 0 for the paper's edge network.
-    #[config(default = 5)]
+    /// offset, distances between the two parts and how they compare with j's other candidates), or 0 for the paper's edge network.
+    #[config(default = 7)]
     pub pair_geometry_dim: usize,
     /// GINE's sum, or the mean, which carries to objects with more parts than training showed.
     #[config(default = "Aggregation::Mean")]
