@@ -1,5 +1,5 @@
 //! Point-BERT's FoldingNet-style decoder: coarse points per group from an MLP, then each folded into four fine
-//! points by a 2×2 grid.
+//! points by a 2×2 grid, optionally laid in a plane of the decoder's choosing.
 
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
@@ -13,6 +13,8 @@ pub struct FoldingDecoder {
     mlp: Vec<Linear>,
     fold: Vec<Linear>,
     fold_bn: Vec<BatchNorm>,
+    /// Per coarse point a 3 × 2 map that lays the grid in 3-D, added to the folding MLP's output.
+    frame: Option<Linear>,
     num_coarse: usize,
     /// The grid's half-width in the decoder's units: Point-BERT's, times the point scale. Left at 0.05 in
     /// scaled units the four seeds of a coarse point are nearly equal and the fine points collapse onto it.
@@ -20,13 +22,16 @@ pub struct FoldingDecoder {
 }
 
 impl FoldingDecoder {
-    /// `group_size` (M) fine points per group, M / 4 coarse ones.
+    /// `group_size` (M) fine points per group, M / 4 coarse ones. With `frame`, each coarse point's four seeds
+    /// are also mapped into 3-D by a learned 3 × 2 matrix and added to its fine points (see
+    /// [`DvaeConfig::fold_frame`](super::DvaeConfig::fold_frame)).
     pub fn new(
         input: usize,
         mlp_hidden: usize,
         fold_hidden: usize,
         group_size: usize,
         point_scale: f64,
+        frame: bool,
         device: &Device,
     ) -> Self {
         let num_coarse = group_size / 4;
@@ -45,6 +50,7 @@ impl FoldingDecoder {
                 BatchNormConfig::new(fold_hidden).init(device),
                 BatchNormConfig::new(fold_hidden).init(device),
             ],
+            frame: frame.then(|| LinearConfig::new(input, 6 * num_coarse).init(device)),
             num_coarse,
             grid: GRID * point_scale,
         }
@@ -77,16 +83,32 @@ impl FoldingDecoder {
             .reshape([1, 1, 4, 2])
             .expand([rows, mc, 4, 2])
             .reshape([rows, fine_n, 2]);
-        let global = features.unsqueeze_dim::<3>(1).expand([rows, fine_n, c]);
-        let mut f =
-            Tensor::cat(vec![global, seed, centre.clone()], 2).reshape([rows * fine_n, c + 5]);
+        let global = features
+            .clone()
+            .unsqueeze_dim::<3>(1)
+            .expand([rows, fine_n, c]);
+        let mut f = Tensor::cat(vec![global, seed.clone(), centre.clone()], 2)
+            .reshape([rows * fine_n, c + 5]);
         for (i, layer) in self.fold.iter().enumerate() {
             f = layer.forward(f);
             if let Some(bn) = self.fold_bn.get(i) {
                 f = relu(bn.forward(f));
             }
         }
-        let fine = f.reshape([rows, fine_n, 3]) + centre; // [rows, M, 3]
+        let mut fine = f.reshape([rows, fine_n, 3]) + centre; // [rows, M, 3]
+        if let Some(frame) = &self.frame {
+            // offset = A · seed, A = [a0 a1] per coarse point: a0 · seed_x + a1 · seed_y.
+            let a = frame
+                .forward(features)
+                .reshape([rows, mc, 1, 6])
+                .expand([rows, mc, 4, 6]);
+            let seed = seed.reshape([rows, mc, 4, 2]);
+            let along = |k: usize| {
+                a.clone().narrow(3, 3 * k, 3)
+                    * seed.clone().narrow(3, k, 1).expand([rows, mc, 4, 3])
+            };
+            fine = fine + (along(0) + along(1)).reshape([rows, fine_n, 3]);
+        }
         (coarse, fine)
     }
 }

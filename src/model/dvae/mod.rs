@@ -57,6 +57,12 @@ pub struct DvaeConfig {
     /// and metrics stay in cloud units.
     #[config(default = 10.0)]
     pub point_scale: f64,
+    /// Lay each coarse point's 2×2 folding grid in a plane the decoder predicts (a 3 × 2 map per coarse point,
+    /// added to the folding MLP's output). Point-BERT's folding MLP must learn to spread the four points from the
+    /// seed alone; in runs of minutes Chamfer-L1 stalled near what M/4 ideally placed points give, whatever the
+    /// number of tokens used. Point-BERT: false.
+    #[config(default = true)]
+    pub fold_frame: bool,
 }
 
 impl DvaeConfig {
@@ -76,6 +82,7 @@ impl DvaeConfig {
                 self.decoder_fold_hidden,
                 self.grouping.group_size,
                 self.point_scale,
+                self.fold_frame,
                 device,
             ),
             dgcnn_k: self.dgcnn_k,
