@@ -305,6 +305,7 @@ fn pretraining_writes_its_run_folder_and_resumes_from_the_last_epoch() {
     }
     assert_eq!(latest_checkpoint(dir.path()), Some(1));
     assert!(report.cd_l1 > 0.0 && report.cd_l1_centroid > 0.0 && report.tokens_used >= 1);
+    assert!(report.cd_l1_coarse.is_some_and(|c| c > 0.0));
     // As if killed after epoch 1 of 2: resuming trains epoch 2 only.
     let config = config.with_num_epochs(2);
     pretrain_tokenizer(dir.path(), &train, &valid, &config, &d, true).unwrap();

@@ -73,8 +73,11 @@ fn main() -> Result<()> {
         return Ok(());
     }
     let (tokenizer, report) = ensure_tokenizer(&config, &device, args.resume)?;
+    let coarse = report
+        .cd_l1_coarse
+        .map_or(String::new(), |c| format!("  coarse {c:.2}e-3"));
     println!(
-        "tokenizer  cd_l1 {:.2}e-3  centroid {:.2}e-3  kl {:.3}  tokens {}/{}  ({:.0} s)",
+        "tokenizer  cd_l1 {:.2}e-3{coarse}  centroid {:.2}e-3  kl {:.3}  tokens {}/{}  ({:.0} s)",
         report.cd_l1,
         report.cd_l1_centroid,
         report.kl,

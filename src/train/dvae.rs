@@ -146,6 +146,10 @@ pub struct TokenizerReport {
     pub cd_l1: f64,
     /// The same for a decoder that puts every point of a group at its centre, in units of 10⁻³.
     pub cd_l1_centroid: f64,
+    /// The same for the M/4 coarse points, which the fine ones fold out of: where the two are close, the
+    /// decoder knows little of the groups' shapes and the folding cannot help. Absent in older reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cd_l1_coarse: Option<f64>,
     pub kl: f64,
     /// Distinct tokens chosen over the validation clouds, of `num_tokens`.
     pub tokens_used: usize,
@@ -273,7 +277,7 @@ pub fn evaluate_tokenizer(
     batch_size: usize,
     device: &Device,
 ) -> TokenizerReport {
-    let (mut cd, mut centroid, mut kl, mut n) = (0.0, 0.0, 0.0, 0usize);
+    let (mut cd, mut coarse, mut centroid, mut kl, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
     let mut used = std::collections::HashSet::new();
     for chunk in data.items.chunks(batch_size.max(1)) {
         let input = grouped_tensors(chunk, device);
@@ -284,6 +288,10 @@ pub fn evaluate_tokenizer(
         let base = chamfer_l1(centres, input.neighbourhoods.clone()).mean();
         let b = chunk.len() as f64;
         cd += loss.cd_l1_fine.into_scalar::<f64>() * b;
+        coarse += chamfer_l1(output.coarse.clone(), input.neighbourhoods.clone())
+            .mean()
+            .into_scalar::<f64>()
+            * b;
         kl += loss.kl.into_scalar::<f64>() * b;
         centroid += base.into_scalar::<f64>() * b;
         n += chunk.len();
@@ -299,6 +307,7 @@ pub fn evaluate_tokenizer(
     TokenizerReport {
         cd_l1: cd / n * 1e3,
         cd_l1_centroid: centroid / n * 1e3,
+        cd_l1_coarse: Some(coarse / n * 1e3),
         kl: kl / n,
         tokens_used: used.len(),
         num_tokens: model.num_tokens(),
