@@ -27,7 +27,7 @@ pub struct TokenizerTrainingConfig {
     pub model: DvaeConfig,
     #[config(default = "AdamConfig::new()")]
     pub optimizer: AdamConfig,
-    #[config(default = 10)]
+    #[config(default = 8)]
     pub num_epochs: usize,
     #[config(default = 8)]
     pub batch_size: usize,

@@ -33,7 +33,7 @@ pub const DEFAULT_CONFIG: &str = include_str!("../../configs/default.json");
 #[derive(Config, Debug)]
 pub struct GenerateConfig {
     /// Synthetic instances per category written into the data root (missing ones only).
-    #[config(default = 300)]
+    #[config(default = 400)]
     pub instances: usize,
     #[config(default = 0)]
     pub seed: u64,
@@ -46,9 +46,9 @@ pub struct RunConfig {
     pub run_dir: String,
     #[config(default = "GenerateConfig::new()")]
     pub generate: GenerateConfig,
-    /// The tokenizer's clouds: K poses per training instance (the paper: 10; the default's 3 over 300 instances
-    /// gives about as many clouds, from three times the shapes).
-    #[config(default = "DatasetConfig::new().with_poses_per_instance(3)")]
+    /// The tokenizer's clouds: K poses per training instance (the paper: 10; the default's 2 over 400 instances
+    /// gives more shapes in fewer clouds).
+    #[config(default = "DatasetConfig::new().with_poses_per_instance(2)")]
     pub tokenizer_data: DatasetConfig,
     #[config(default = "TokenizerTrainingConfig::new()")]
     pub tokenizer: TokenizerTrainingConfig,
