@@ -1,4 +1,4 @@
-"""Runs the Rust bench and the PyTorch Geometric peer back to back on this machine and prints ours / peer.
+"""Runs the Rust bench and the PyTorch peers (PyG MPNN, plain-torch dVAE) back to back on this machine and prints ours / peer.
 
     python bench/compare.py [--threads 2] [--quick]
 
@@ -28,13 +28,14 @@ def main():
         subprocess.run(
             ["cargo", "run", "--release", "--bin", "bench", "--", "--json", ours_path, *quick], cwd=ROOT, check=True
         )
-        subprocess.run(
-            [sys.executable, os.path.join(HERE, "pyg_reference.py"), "--threads", str(args.threads),
-             "--json", peer_path, *quick],
-            check=True,
-        )
+        dvae_path = os.path.join(tmp, "dvae.json")
+        for script, path in [("pyg_reference.py", peer_path), ("dvae_reference.py", dvae_path)]:
+            subprocess.run(
+                [sys.executable, os.path.join(HERE, script), "--threads", str(args.threads), "--json", path, *quick],
+                check=True,
+            )
         ours = json.load(open(ours_path))
-        peer = {r["case"]: r for r in json.load(open(peer_path))}
+        peer = {r["case"]: r for path in (peer_path, dvae_path) for r in json.load(open(path))}
     print(f"\n| case | device | ours | peer ({args.threads} threads) | speed-up |")
     print("|---|---|---|---|---|")
     for r in ours:
