@@ -288,10 +288,7 @@ pub fn evaluate_tokenizer(
         let base = chamfer_l1(centres, input.neighbourhoods.clone()).mean();
         let b = chunk.len() as f64;
         cd += loss.cd_l1_fine.into_scalar::<f64>() * b;
-        coarse += chamfer_l1(output.coarse.clone(), input.neighbourhoods.clone())
-            .mean()
-            .into_scalar::<f64>()
-            * b;
+        coarse += loss.cd_l1_coarse.into_scalar::<f64>() * b;
         kl += loss.kl.into_scalar::<f64>() * b;
         centroid += base.into_scalar::<f64>() * b;
         n += chunk.len();

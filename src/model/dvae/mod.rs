@@ -59,8 +59,8 @@ pub struct DvaeConfig {
     pub point_scale: f64,
     /// Lay each coarse point's 2×2 folding grid in a plane the decoder predicts (a 3 × 2 map per coarse point,
     /// added to the folding MLP's output). Point-BERT's folding MLP must learn to spread the four points from the
-    /// seed alone; in runs of minutes Chamfer-L1 stalled near what M/4 ideally placed points give, whatever the
-    /// number of tokens used. Point-BERT: false.
+    /// seed alone; with the map a short run's first epochs reconstruct better. It does not lift the end result:
+    /// there the coarse points themselves are placed poorly (`cd_l1_coarse`). Point-BERT: false.
     #[config(default = true)]
     pub fold_frame: bool,
 }
@@ -130,6 +130,8 @@ pub struct DvaeLoss {
     pub total: Tensor<1>,
     /// [1]: CD-L1 of the fine points, mean over groups.
     pub cd_l1_fine: Tensor<1>,
+    /// [1]: CD-L1 of the M/4 coarse points, mean over groups.
+    pub cd_l1_coarse: Tensor<1>,
     /// [1]: KL(mean token distribution ‖ uniform).
     pub kl: Tensor<1>,
 }
@@ -206,8 +208,9 @@ impl DiscreteVae {
         let log_q_mean = q_mean.clone().clamp_min(1e-20).log();
         let kl = (q_mean * (log_q_mean + (n as f64).ln())).sum() / batch as f64;
         DvaeLoss {
-            total: coarse + fine.clone() + kl.clone() * kl_weight,
+            total: coarse.clone() + fine.clone() + kl.clone() * kl_weight,
             cd_l1_fine: fine,
+            cd_l1_coarse: coarse,
             kl,
         }
     }
