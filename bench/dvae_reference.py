@@ -10,13 +10,11 @@ folding decoder). The clouds are random points on a unit sphere: the work does n
     python bench/dvae_reference.py --threads 2 --json dvae_peer.json
 """
 
-import argparse
-import json
-import time
-
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from peer import parser, report, start, timed
 
 CONFIGS = {
     "default": dict(hidden=(32, 64, 64), enc=64, tokens=256, token_dim=256, width=16, dec=64, mlp=128, fold=32,
@@ -171,13 +169,7 @@ def dvae_train(name, repeats):
         loss_of(model, hoods, centres, knn).backward()
         optim.step()
 
-    warmup, runs = repeats
-    for _ in range(warmup):
-        step()
-    start = time.perf_counter()
-    for _ in range(runs):
-        step()
-    seconds = (time.perf_counter() - start) / runs
+    seconds = timed(repeats, step)
     c = CONFIGS[name]
     return {
         "case": "dvae_train" if name == "default" else f"dvae_train ({name})",
@@ -189,22 +181,12 @@ def dvae_train(name, repeats):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--config", choices=["default", "paper", "both"], default="both")
-    parser.add_argument("--quick", action="store_true", help="one repetition each: checks the script only")
-    parser.add_argument("--json", help="write the results here")
-    args = parser.parse_args()
-    torch.set_num_threads(args.threads)
-    repeats = (0, 1) if args.quick else (2, 10)
+    p = parser(__doc__)
+    p.add_argument("--config", choices=["default", "paper", "both"], default="both")
+    args = p.parse_args()
+    repeats = start(args, (2, 10))
     names = ["default", "paper"] if args.config == "both" else [args.config]
-    results = [dvae_train(n, repeats) for n in names]
-    for r in results:
-        r["device"] = f"pytorch-cpu ({args.threads} threads, torch {torch.__version__})"
-        print(f"| {r['case']} | {r['shape']} | {r['value']:.1f} {r['unit']} |")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(results, f, indent=2)
+    report(args, [dvae_train(n, repeats) for n in names])
 
 
 if __name__ == "__main__":

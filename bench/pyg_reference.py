@@ -11,13 +11,11 @@ both sides time the same work. Timing: 5 warm-up repetitions, then the mean of 3
     python bench/pyg_reference.py --threads 2 --json peer.json
 """
 
-import argparse
-import json
-import time
-
 import torch
 from torch import nn
 from torch_geometric.nn import GINEConv
+
+from peer import parser, report, start, timed
 
 JOINT = 5
 
@@ -71,16 +69,6 @@ def complete_graphs(graphs, parts):
     return torch.tensor([src, dst], dtype=torch.long)
 
 
-def timed(repeats, f):
-    warmup, runs = repeats
-    for _ in range(warmup):
-        f()
-    start = time.perf_counter()
-    for _ in range(runs):
-        f()
-    return (time.perf_counter() - start) / runs
-
-
 def mpnn_train(iterations, repeats):
     graphs, parts = 32, 4
     edges = complete_graphs(graphs, parts)
@@ -128,21 +116,10 @@ def mpnn_infer(repeats):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--threads", type=int, default=2, help="torch intra-op threads (the Rust side uses every core)")
-    parser.add_argument("--quick", action="store_true", help="one repetition each: checks the script only")
-    parser.add_argument("--json", help="write the results here")
-    args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+    args = parser(__doc__).parse_args()
+    repeats = start(args, (5, 30))
     torch.manual_seed(0)
-    repeats = (0, 1) if args.quick else (5, 30)
-    results = [mpnn_train(t, repeats) for t in (1, 3, 5)] + [mpnn_infer(repeats)]
-    for r in results:
-        r["device"] = f"pytorch-cpu ({args.threads} threads, torch {torch.__version__})"
-        print(f"| {r['case']} | {r['shape']} | {r['value']:.1f} {r['unit']} |")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(results, f, indent=2)
+    report(args, [mpnn_train(t, repeats) for t in (1, 3, 5)] + [mpnn_infer(repeats)])
 
 
 if __name__ == "__main__":
