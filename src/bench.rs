@@ -328,9 +328,19 @@ fn four_part_cloud() -> crate::Result<PartCloud> {
     })
 }
 
-/// Every case on each of `devices`.
-pub fn run_all(devices: &[DeviceChoice], quick: bool) -> Vec<BenchResult> {
+/// The cases, by name: `cases` selects some (all when empty).
+pub const CASES: [&str; 5] = [
+    "mpnn_train",
+    "mpnn_infer",
+    "dvae_train",
+    "decompose",
+    "data",
+];
+
+/// Every case named in `cases` (all when empty) on each of `devices`.
+pub fn run_all(devices: &[DeviceChoice], quick: bool, cases: &[String]) -> Vec<BenchResult> {
     let repeats = Repeats::new(quick);
+    let wanted = |case: &str| cases.is_empty() || cases.iter().any(|c| c == case);
     let dvae = if quick {
         DvaeConfig::new().with_num_tokens(16).with_token_dim(16)
     } else {
@@ -338,22 +348,32 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool) -> Vec<BenchResult> {
     };
     let mut results = Vec::new();
     for &choice in devices {
-        for t in [1, 3, 5] {
-            results.push(mpnn_train(choice, t, repeats));
-        }
-        results.push(mpnn_infer(choice, repeats));
-        results.push(dvae_train(choice, &dvae, repeats));
-        for paper in [false, true] {
-            if quick && paper {
-                continue;
+        if wanted("mpnn_train") {
+            for t in [1, 3, 5] {
+                results.push(mpnn_train(choice, t, repeats));
             }
-            match decompose(choice, paper, repeats) {
-                Ok((result, _)) => results.push(result),
-                Err(e) => eprintln!("decompose: {e}"),
+        }
+        if wanted("mpnn_infer") {
+            results.push(mpnn_infer(choice, repeats));
+        }
+        if wanted("dvae_train") {
+            results.push(dvae_train(choice, &dvae, repeats));
+        }
+        if wanted("decompose") {
+            for paper in [false, true] {
+                if quick && paper {
+                    continue;
+                }
+                match decompose(choice, paper, repeats) {
+                    Ok((result, _)) => results.push(result),
+                    Err(e) => eprintln!("decompose: {e}"),
+                }
             }
         }
     }
-    results.push(data(repeats));
+    if wanted("data") {
+        results.push(data(repeats));
+    }
     results
 }
 

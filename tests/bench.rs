@@ -5,7 +5,7 @@ use artigraph::device::DeviceChoice;
 
 #[test]
 fn the_harness_runs_every_case() {
-    let results = run_all(&[DeviceChoice::Ndarray], true);
+    let results = run_all(&[DeviceChoice::Ndarray], true, &[]);
     let cases: Vec<&str> = results.iter().map(|r| r.case.as_str()).collect();
     assert_eq!(
         cases,

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use artigraph::atomic::write_atomic;
-use artigraph::bench::{markdown, run_all};
-use artigraph::device::DeviceChoice;
+use artigraph::bench::{CASES, markdown, run_all};
+use artigraph::device::{DeviceChoice, on_pool};
 use clap::Parser;
 
 #[derive(Debug, Parser)]
@@ -24,13 +24,22 @@ struct Args {
     /// One repetition per case, no warm-up.
     #[arg(long)]
     quick: bool,
+    /// Cases to run (mpnn_train, mpnn_infer, dvae_train, decompose, data); all by default.
+    #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(CASES))]
+    case: Vec<String>,
+    /// Worker threads the tensor ops may use; all cores by default. 0 runs them as the caller's, outside any pool.
+    #[arg(long)]
+    threads: Option<usize>,
     #[arg(long)]
     json: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    let results = run_all(&args.device, args.quick);
+    let results = match args.threads {
+        Some(0) => run_all(&args.device, args.quick, &args.case),
+        threads => on_pool(threads, || run_all(&args.device, args.quick, &args.case)),
+    };
     print!("{}", markdown(&results));
     if let Some(path) = &args.json {
         let json = serde_json::to_string_pretty(&results)?;

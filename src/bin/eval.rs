@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use artigraph::atomic::write_atomic;
-use artigraph::device::DeviceChoice;
+use artigraph::device::{DeviceChoice, on_pool};
 use artigraph::eval::evaluate::{
     ablation_categories, ablation_iterations, evaluate_data, evaluate_run,
 };
@@ -55,6 +55,11 @@ struct Args {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    // Tensor ops run on a rayon worker, not handed to the pool op by op (see `on_pool`).
+    on_pool(None, || run(args))
+}
+
+fn run(args: Args) -> Result<()> {
     let device = args.device.device();
     let base = || -> Result<RunConfig> {
         Ok(match &args.config {

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use artigraph::device::DeviceChoice;
+use artigraph::device::{DeviceChoice, on_pool};
 use artigraph::train::run::{
     RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
 };
@@ -51,6 +51,11 @@ struct Args {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    // Tensor ops run on a rayon worker, not handed to the pool op by op (see `on_pool`).
+    on_pool(None, || run(args))
+}
+
+fn run(args: Args) -> Result<()> {
     if args.print_defaults {
         println!("{}", RunConfig::new());
         return Ok(());
