@@ -7,6 +7,7 @@ use burn::prelude::*;
 use burn::tensor::activation::{relu, sigmoid};
 
 use super::gine::split_edge_index;
+use super::norm::batch_norm_rows;
 
 /// χ_ij's layout.
 pub const CONF: usize = 0;
@@ -71,7 +72,7 @@ impl EdgeUpdate {
             if k > 0 {
                 h = layer.forward(h);
             }
-            h = norm.forward(h);
+            h = batch_norm_rows(norm, h);
             if k < last {
                 h = relu(h);
             }

@@ -6,4 +6,5 @@ pub mod edge_update;
 pub mod gine;
 pub mod loss;
 pub mod mpnn;
+pub mod norm;
 pub mod pooling;

@@ -1,6 +1,7 @@
 //! Point-BERT's FoldingNet-style decoder: coarse points per group from an MLP, then each folded into four fine
 //! points by a 2×2 grid, optionally laid in a plane of the decoder's choosing.
 
+use crate::model::norm::batch_norm_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
@@ -92,7 +93,7 @@ impl FoldingDecoder {
         for (i, layer) in self.fold.iter().enumerate() {
             f = layer.forward(f);
             if let Some(bn) = self.fold_bn.get(i) {
-                f = relu(bn.forward(f));
+                f = relu(batch_norm_rows(bn, f));
             }
         }
         let mut fine = f.reshape([rows, fine_n, 3]) + centre; // [rows, M, 3]

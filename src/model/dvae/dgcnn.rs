@@ -2,7 +2,9 @@
 
 use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::leaky_relu;
+use burn::tensor::activation::relu;
+
+use crate::model::norm::group_norm_rows;
 
 /// One EdgeConv: for each centre and each of its k neighbours, [x_j − x_i, x_i] through a kernel-1 Conv2d
 /// (a Linear), GroupNorm(4), LeakyReLU(0.2), then the max over neighbours.
@@ -39,16 +41,17 @@ impl EdgeConv {
         let h = self.linear.forward(edge); // [rows·k, out]
         let out = h.dims()[1];
         let h = group_norm_rows(&self.norm, h.reshape([batch, g * k, out])); // [batch, G·k, out]
-        leaky_relu(h, 0.2)
+        leaky_relu(h.reshape([rows * k, out]), 0.2)
             .reshape([rows, k, out])
             .max_dim(1)
             .squeeze_dim(1) // [rows, out]
     }
 }
 
-/// GroupNorm over channels-last rows: [batch, L, C] → the same, normalised per sample as PyTorch's [batch, C, L].
-fn group_norm_rows(norm: &GroupNorm, x: Tensor<3>) -> Tensor<3> {
-    norm.forward(x.swap_dims(1, 2)).swap_dims(1, 2)
+/// LeakyReLU as (1 − a) · ReLU(x) + a · x: the same function, and on both CPU backends about four times faster,
+/// forward and backward, than Burn's `leaky_relu`, which selects through a mask.
+fn leaky_relu(x: Tensor<2>, slope: f64) -> Tensor<2> {
+    relu(x.clone()) * (1.0 - slope) + x * slope
 }
 
 /// input Conv1d C_in→w, EdgeConv w→2w, 2w→4w, 4w→4w, 4w→8w, then the concatenation (18w) through Conv1d, GroupNorm(4)
@@ -92,8 +95,10 @@ impl Dgcnn {
         let f = self.output.forward(Tensor::cat(levels, 1)); // [rows, output]
         let out = f.dims()[1];
         leaky_relu(
-            group_norm_rows(&self.output_norm, f.reshape([batch, g, out])),
+            group_norm_rows(&self.output_norm, f.reshape([batch, g, out]))
+                .reshape([batch * g, out]),
             0.2,
         )
+        .reshape([batch, g, out])
     }
 }

@@ -1,5 +1,6 @@
 //! Point-BERT's group encoder: a mini-PointNet over the M points of each group.
 
+use crate::model::norm::batch_norm_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
@@ -34,13 +35,13 @@ impl GroupEncoder {
     pub fn forward(&self, groups: Tensor<3>) -> Tensor<2> {
         let [rows, m, _] = groups.dims();
         let f = groups.reshape([rows * m, 3]);
-        let f = relu(self.first_bn.forward(self.first.forward(f))); // [rows·M, h1]
+        let f = relu(batch_norm_rows(&self.first_bn, self.first.forward(f))); // [rows·M, h1]
         let f = self.second.forward(f); // [rows·M, h2]
         let h2 = f.dims()[1];
         let f = f.reshape([rows, m, h2]);
         let global = f.clone().max_dim(1).expand([rows, m, h2]); // [rows, M, h2]
         let f = Tensor::cat(vec![global, f], 2).reshape([rows * m, 2 * h2]);
-        let f = relu(self.third_bn.forward(self.third.forward(f))); // [rows·M, h3]
+        let f = relu(batch_norm_rows(&self.third_bn, self.third.forward(f))); // [rows·M, h3]
         let f = self.fourth.forward(f); // [rows·M, encoder_dim]
         let dim = f.dims()[1];
         f.reshape([rows, m, dim]).max_dim(1).squeeze_dim(1) // [rows, encoder_dim]
