@@ -36,7 +36,6 @@ use crate::model::dvae::DiscreteVae;
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::mpnn::Mpnn;
 use crate::model::pooling::ChamferPooling;
-use crate::train::embeddings::{cloud_tensor, labels_tensor, members_tensor};
 use crate::train::gnn::{Features, cloud_features};
 use crate::train::run::{RunConfig, TrainedRun};
 use crate::train::tokens::{GroupedCloud, grouped_tensors};
@@ -244,11 +243,10 @@ impl Decomposer {
         let _ = self.device.flush();
         lap(&mut times.encode);
         let [_, g, token_dim] = phi.dims();
-        let (_, psi) = self.pooling.forward(
-            cloud_tensor(&points, &self.device),
-            labels_tensor(&labels, &self.device),
-            members_tensor(&grouped, &self.device),
-            grouped.grouping.group_size,
+        let (_, psi) = self.pooling.forward_host(
+            &points,
+            &labels,
+            &grouped.grouping,
             num_parts,
             phi.reshape([g, token_dim]),
         );

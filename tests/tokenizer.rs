@@ -151,6 +151,18 @@ fn pooling_weights_sum_to_one_and_are_nearly_one_hot() {
     );
     // Against brute force: the Chamfer-L2 of each group's points and each part's points.
     let cd_host: Vec<f32> = cd.clone().into_data().try_to_vec_as().unwrap();
+    // The host kernel the pipeline uses gives the same matrix.
+    let kernel = artigraph::cloud::group_part_chamfer(
+        &points,
+        &labels,
+        &grouped.grouping.members,
+        grouped.grouping.group_size,
+        3,
+    );
+    assert_eq!(kernel.len(), cd_host.len());
+    for (a, b) in kernel.iter().zip(&cd_host) {
+        assert!((a - b).abs() < 1e-5, "host {a} vs tensor {b}");
+    }
     let m = grouped.grouping.group_size;
     let sq = |a: [f32; 3], b: [f32; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f32>();
     let nearest =
@@ -213,12 +225,25 @@ fn pooling_is_equivariant_to_relabelling() {
         );
         psi.into_data().try_to_vec_as::<f32>().unwrap()
     };
-    let a = pooled([0, 1, 2]);
-    let b = pooled([2, 0, 1]); // blob 0 is now label 2, blob 1 label 0, blob 2 label 1
+    let pooled_host = |order: [u32; 3]| {
+        let (points, labels, grouped) = blobs(order);
+        let (_, psi) = PoolingConfig::new().init().forward_host(
+            &points,
+            &labels,
+            &grouped.grouping,
+            3,
+            phi.clone(),
+        );
+        psi.into_data().try_to_vec_as::<f32>().unwrap()
+    };
     let row = |v: &[f32], r: usize| v[r * 5..(r + 1) * 5].to_vec();
-    assert_eq!(row(&a, 0), row(&b, 2));
-    assert_eq!(row(&a, 1), row(&b, 0));
-    assert_eq!(row(&a, 2), row(&b, 1));
+    for pooled in [&pooled as &dyn Fn([u32; 3]) -> Vec<f32>, &pooled_host] {
+        let a = pooled([0, 1, 2]);
+        let b = pooled([2, 0, 1]); // blob 0 is now label 2, blob 1 label 0, blob 2 label 1
+        assert_eq!(row(&a, 0), row(&b, 2));
+        assert_eq!(row(&a, 1), row(&b, 0));
+        assert_eq!(row(&a, 2), row(&b, 1));
+    }
 }
 
 fn tiny_batch(config: &DvaeConfig, n: usize) -> Vec<GroupedCloud> {

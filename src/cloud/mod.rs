@@ -4,6 +4,7 @@ mod capture;
 mod fps;
 mod group;
 mod kinematics;
+mod part_chamfer;
 mod part_geometry;
 mod surface;
 
@@ -11,6 +12,7 @@ pub use capture::{CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud};
 pub use fps::{farthest_point_sampling, part_seeded_fps};
 pub use group::{Grouping, GroupingConfig, knn};
 pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
+pub use part_chamfer::group_part_chamfer;
 pub use part_geometry::{
     PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, pair_geometry_with, part_geometry,
 };

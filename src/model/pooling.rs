@@ -3,6 +3,8 @@
 use burn::prelude::*;
 use burn::tensor::activation::softmax;
 
+use crate::cloud::{Grouping, group_part_chamfer};
+
 /// How many floats one chunk of the [N, parts, N] masked distance tensor may hold.
 const CHUNK_ELEMENTS: usize = 1 << 24;
 
@@ -109,6 +111,32 @@ impl ChamferPooling {
     /// ψ: [K, token_dim] from φ: [G, token_dim].
     pub fn pool(&self, weights: Tensor<2>, phi: Tensor<2>) -> Tensor<2> {
         weights.swap_dims(0, 1).matmul(phi)
+    }
+
+    /// Equation 3 for one cloud held on the host, the form training and the decomposer use: the Chamfer matrix
+    /// from [`group_part_chamfer`], then [`weights`](Self::weights) and [`pool`](Self::pool) on `phi`'s device.
+    /// Returns (M [G, K], ψ [K, token_dim]).
+    pub fn forward_host(
+        &self,
+        points: &[[f32; 3]],
+        labels: &[u32],
+        grouping: &Grouping,
+        num_parts: usize,
+        phi: Tensor<2>,
+    ) -> (Tensor<2>, Tensor<2>) {
+        let chamfer = group_part_chamfer(
+            points,
+            labels,
+            &grouping.members,
+            grouping.group_size,
+            num_parts,
+        );
+        let groups = chamfer.len() / num_parts.max(1);
+        let chamfer =
+            Tensor::from_data(TensorData::new(chamfer, [groups, num_parts]), &phi.device());
+        let weights = self.weights(chamfer);
+        let psi = self.pool(weights.clone(), phi);
+        (weights, psi)
     }
 
     /// The whole of equation 3 for one cloud; returns (M [G, K], ψ [K, token_dim]).

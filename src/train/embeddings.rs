@@ -145,11 +145,10 @@ pub fn encode_parts(
             let g = cloud.num_groups();
             let phi_i = phi.clone().narrow(0, i, 1).reshape([g, dim]);
             let num_parts = cloud.labels.iter().max().map_or(0, |&l| l as usize + 1);
-            let (_, psi) = pooling.forward(
-                cloud_tensor(&cloud.points, device),
-                labels_tensor(&cloud.labels, device),
-                members_tensor(cloud, device),
-                cloud.grouping.group_size,
+            let (_, psi) = pooling.forward_host(
+                &cloud.points,
+                &cloud.labels,
+                &cloud.grouping,
                 num_parts,
                 phi_i,
             );
