@@ -209,3 +209,19 @@ fn pair_geometry_measures_offsets_and_gaps_in_pair_order() {
     // 0 → 2: gap 9 and mean 9, each 2 more than from part 1, 2's closest candidate.
     assert_eq!(row(0, 2), vec![9.5, 0.0, 0.0, 9.0, 9.0, 2.0, 2.0]);
 }
+
+#[test]
+fn a_second_capture_of_the_same_surface_beats_the_centroid_but_does_not_match_the_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::synthetic_model(dir.path(), Category::StorageFurniture, 0, 3);
+    let grouping = artigraph::cloud::GroupingConfig::new()
+        .with_num_groups(16)
+        .with_group_size(16);
+    let capture = CaptureConfig::new().with_num_points(256);
+    let mut rng = pose_rng(2, model.object.id(), 0);
+    let floor = artigraph::cloud::chamfer_floor(&model, &capture, &grouping, &mut rng).unwrap();
+    assert_eq!(floor.groups, 16);
+    // Independent samples of one surface lie closer than the centre does, yet not on the same points.
+    assert!(floor.resample > 0.0, "{floor:?}");
+    assert!(floor.ratio() < 0.8, "{floor:?}");
+}

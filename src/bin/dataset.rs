@@ -6,9 +6,12 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use artigraph::asset::{DatasetSummary, object_dirs};
 use artigraph::atomic::write_atomic;
-use artigraph::cloud::{CaptureConfig, SurfaceModel};
+use artigraph::cloud::{CaptureConfig, ChamferFloor, GroupingConfig, SurfaceModel, chamfer_floor};
 use artigraph::graph::{DEFAULT_NAME_TABLE, GraphDataset, NameTable};
+use artigraph::progress::bar;
 use clap::{Parser, Subcommand};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
 
 #[derive(Parser)]
 #[command(about = "Inspect folders of articulated objects in the PartNet-Mobility format")]
@@ -39,6 +42,19 @@ enum Command {
         seed: u64,
         #[arg(long, default_value = DEFAULT_NAME_TABLE)]
         names: PathBuf,
+    },
+    /// The Chamfer-L1 floor of group reconstruction: every object captured twice per pose, independently, and the
+    /// two compared group by group beside the centroid baseline, with the default tokenizer's capture and grouping.
+    ChamferFloor {
+        dir: PathBuf,
+        /// Joint states drawn per object.
+        #[arg(long, default_value_t = 2)]
+        poses: usize,
+        /// Objects whose folder name starts with this (for example `storage_furniture`); all by default.
+        #[arg(long)]
+        prefix: Option<String>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
 }
 
@@ -84,6 +100,45 @@ fn main() -> Result<()> {
                 "labeled clouds/s {:.1} ({secs:.2} s on {threads} threads)",
                 n as f64 / secs
             );
+        }
+        Command::ChamferFloor {
+            dir,
+            poses,
+            prefix,
+            seed,
+        } => {
+            let mut dirs = object_dirs(&dir)?;
+            if let Some(prefix) = &prefix {
+                dirs.retain(|d| {
+                    d.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with(prefix.as_str()))
+                });
+            }
+            let capture = CaptureConfig::new();
+            let grouping = GroupingConfig::new();
+            let mut rng = StdRng::seed_from_u64(seed);
+            let mut floor = ChamferFloor::default();
+            let progress = bar((dirs.len() * poses) as u64, "chamfer floor");
+            for d in &dirs {
+                let model = SurfaceModel::load(d)?;
+                for _ in 0..poses {
+                    floor.add(chamfer_floor(&model, &capture, &grouping, &mut rng)?);
+                    progress.inc(1);
+                }
+            }
+            progress.finish_and_clear();
+            let per = |sum: f64| sum / floor.groups.max(1) as f64 * 1e3;
+            println!(
+                "objects {} x {poses} poses, {} groups of {} ({} points per cloud)",
+                dirs.len(),
+                floor.groups,
+                grouping.group_size,
+                capture.num_points
+            );
+            println!("cd_l1_centroid  {:.2} (1e-3)", per(floor.centroid));
+            println!("cd_l1_resample  {:.2} (1e-3)", per(floor.resample));
+            println!("resample / centroid  {:.3}", floor.ratio());
         }
     }
     Ok(())

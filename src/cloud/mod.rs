@@ -1,6 +1,7 @@
 //! Point clouds: kinematics, surface sampling, farthest-point sampling and labeled captures.
 
 mod capture;
+mod chamfer_floor;
 mod fps;
 mod group;
 mod kinematics;
@@ -9,6 +10,7 @@ mod part_geometry;
 mod surface;
 
 pub use capture::{CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud};
+pub use chamfer_floor::{ChamferFloor, chamfer_floor};
 pub use fps::{farthest_point_sampling, part_seeded_fps};
 pub use group::{Grouping, GroupingConfig, knn};
 pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
