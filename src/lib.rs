@@ -16,6 +16,7 @@ pub mod eval;
 pub mod graph;
 pub mod model;
 pub mod progress;
+pub mod sdf;
 pub mod train;
 
 pub use decomposer::{Decomposer, Decomposition, Joint, Part, PartCloud};
