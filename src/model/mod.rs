@@ -1,5 +1,6 @@
 //! Burn modules: the Point-BERT tokenizer, chamfer part pooling, and the shared Chamfer distance.
 
+pub mod asdf;
 pub mod chamfer;
 pub mod dvae;
 pub mod edge_update;

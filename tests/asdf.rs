@@ -1,0 +1,142 @@
+//! The A-SDF baseline's auto-decoder: per-instance codes, test-time fitting, clamping to the limits.
+
+use artigraph::device::DeviceChoice;
+use artigraph::model::asdf::{Asdf, AsdfConfig, FitConfig, SdfBatch, fit_codes};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use rand::{RngExt, SeedableRng};
+
+fn device() -> Device {
+    DeviceChoice::Ndarray.device().autodiff()
+}
+
+fn code(model: &Asdf, i: usize) -> Vec<f32> {
+    model.code(i).into_data().try_to_vec_as().unwrap()
+}
+
+/// A sphere of radius 0.3 whose centre slides along x with the one joint: centre (a − 0.5, 0, 0).
+fn sliding_sphere(a: f64, n: usize, rng: &mut impl rand::Rng) -> (Vec<[f32; 3]>, Vec<f32>) {
+    let points: Vec<[f32; 3]> = (0..n)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0f32..1.0)))
+        .collect();
+    let sdf = points
+        .iter()
+        .map(|p| {
+            let d = [p[0] - (a as f32 - 0.5), p[1], p[2]];
+            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() - 0.3
+        })
+        .collect();
+    (points, sdf)
+}
+
+/// One pose's samples: points, signed distances, the joint state, the instance.
+type PoseSamples = (Vec<[f32; 3]>, Vec<f32>, f64, usize);
+
+fn batch(samples: &[PoseSamples], device: &Device) -> SdfBatch {
+    let (mut xs, mut ds, mut arts, mut instances) = (vec![], vec![], vec![], vec![]);
+    for (points, sdf, a, instance) in samples {
+        xs.extend(points.iter().flatten().copied());
+        ds.extend(sdf.iter().copied());
+        arts.extend(std::iter::repeat_n(*a as f32, sdf.len()));
+        instances.extend(std::iter::repeat_n(*instance, sdf.len()));
+    }
+    let n = ds.len();
+    SdfBatch {
+        points: Tensor::from_data(TensorData::new(xs, [n, 3]), device),
+        sdf: Tensor::from_data(TensorData::new(ds, [n]), device),
+        articulation: Tensor::from_data(TensorData::new(arts, [n, 1]), device),
+        instances,
+    }
+}
+
+#[test]
+fn a_step_moves_only_the_codes_of_the_instances_in_the_batch() {
+    let d = device();
+    let mut model = AsdfConfig::new(4, 1).with_hidden(16).init(&d);
+    let mut optim = AdamConfig::new().init();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+    let before: Vec<Vec<f32>> = (0..4).map(|i| code(&model, i)).collect();
+    let (p, s) = sliding_sphere(0.5, 64, &mut rng);
+    let step = |model: Asdf, instances: &[usize], optim: &mut ModuleOptimizer| {
+        let samples: Vec<_> = instances
+            .iter()
+            .map(|&i| (p.clone(), s.clone(), 0.5, i))
+            .collect();
+        let loss = model.loss(&batch(&samples, &d), 0.1, 1e-4);
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        optim.step(1e-2, model, grads)
+    };
+    model = step(model, &[1, 3], &mut optim);
+    let after: Vec<Vec<f32>> = (0..4).map(|i| code(&model, i)).collect();
+    assert_eq!(after[0], before[0]);
+    assert_eq!(after[2], before[2]);
+    assert_ne!(after[1], before[1]);
+    assert_ne!(after[3], before[3]);
+    // No momentum carries codes 1 and 3 on while the next batch holds only instance 0.
+    model = step(model, &[0], &mut optim);
+    assert_ne!(code(&model, 0), before[0]);
+    assert_eq!(code(&model, 1), after[1]);
+    assert_eq!(code(&model, 3), after[3]);
+}
+
+#[test]
+fn test_time_fitting_recovers_a_planted_state_and_clamps_to_the_limits() {
+    let d = device();
+    let mut model = AsdfConfig::new(1, 1)
+        .with_hidden(64)
+        .with_shape_dim(4)
+        .init(&d);
+    let mut optim = AdamConfig::new().init();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+    let states = [0.0, 0.25, 0.5, 0.75, 1.0];
+    let data: Vec<_> = states
+        .iter()
+        .map(|&a| {
+            let (p, s) = sliding_sphere(a, 1000, &mut rng);
+            (p, s, a, 0)
+        })
+        .collect();
+    let b = batch(&data, &d);
+    // δ = 1: tanh's range, so the clamp leaves every prediction a gradient on this coarse toy.
+    for step in 0..200 {
+        let lr = if step < 150 { 3e-3 } else { 3e-4 };
+        let loss = model.loss(&b, 1.0, 1e-4);
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optim.step(lr, model, grads);
+    }
+    let (points, sdf) = sliding_sphere(0.85, 2000, &mut rng);
+    let config = FitConfig::new()
+        .with_iterations(100)
+        .with_samples_per_step(1000)
+        .with_delta(1.0);
+    let mut steps = 0;
+    let (_, a) = fit_codes(
+        &model.decoder,
+        &points,
+        &sdf,
+        &[(0.0, 1.0)],
+        &config,
+        &d,
+        || steps += 1,
+    )
+    .unwrap();
+    assert_eq!(steps, 200);
+    assert!(
+        (a[0] - 0.85).abs() < 0.08,
+        "fitted {a:?}, planted 0.85, started at 0.5"
+    );
+    // The same pose with limits that exclude it: the answer is clamped to the nearer limit.
+    let (_, a) = fit_codes(
+        &model.decoder,
+        &points,
+        &sdf,
+        &[(0.0, 0.3)],
+        &config,
+        &d,
+        || {},
+    )
+    .unwrap();
+    assert!(a[0] <= 0.3 && a[0] > 0.25, "{a:?}, started at 0.15");
+    // Limits that do not match the decoder's joints are an error, not a panic.
+    assert!(fit_codes(&model.decoder, &points, &sdf, &[], &config, &d, || {}).is_err());
+}
