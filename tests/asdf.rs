@@ -1,4 +1,6 @@
-//! The A-SDF baseline's auto-decoder: per-instance codes, test-time fitting, clamping to the limits.
+//! The A-SDF baseline: per-instance codes, test-time fitting, clamping to the limits, training on the Learner.
+
+mod common;
 
 use artigraph::device::DeviceChoice;
 use artigraph::model::asdf::{Asdf, AsdfConfig, FitConfig, SdfBatch, fit_codes};
@@ -52,7 +54,11 @@ fn batch(samples: &[PoseSamples], device: &Device) -> SdfBatch {
 #[test]
 fn a_step_moves_only_the_codes_of_the_instances_in_the_batch() {
     let d = device();
-    let mut model = AsdfConfig::new(4, 1).with_hidden(16).init(&d);
+    let mut model = AsdfConfig::new()
+        .with_num_instances(4)
+        .with_num_joints(1)
+        .with_hidden(16)
+        .init(&d);
     let mut optim = AdamConfig::new().init();
     let mut rng = rand::rngs::StdRng::seed_from_u64(0);
     let before: Vec<Vec<f32>> = (0..4).map(|i| code(&model, i)).collect();
@@ -82,7 +88,9 @@ fn a_step_moves_only_the_codes_of_the_instances_in_the_batch() {
 #[test]
 fn test_time_fitting_recovers_a_planted_state_and_clamps_to_the_limits() {
     let d = device();
-    let mut model = AsdfConfig::new(1, 1)
+    let mut model = AsdfConfig::new()
+        .with_num_instances(1)
+        .with_num_joints(1)
         .with_hidden(64)
         .with_shape_dim(4)
         .init(&d);
@@ -139,4 +147,81 @@ fn test_time_fitting_recovers_a_planted_state_and_clamps_to_the_limits() {
     assert!(a[0] <= 0.3 && a[0] > 0.25, "{a:?}, started at 0.15");
     // Limits that do not match the decoder's joints are an error, not a panic.
     assert!(fit_codes(&model.decoder, &points, &sdf, &[], &config, &d, || {}).is_err());
+}
+
+#[test]
+fn a_group_trains_on_the_learner_with_checkpoints_and_resumes() {
+    use artigraph::asset::synthetic::Category;
+    use artigraph::sdf::SdfSamplesConfig;
+    use artigraph::train::asdf::{AsdfDataset, AsdfTrainingConfig, train_asdf};
+    use artigraph::train::learner::latest_checkpoint;
+    let dir = tempfile::tempdir().unwrap();
+    let models: Vec<_> = (0..2)
+        .map(|i| common::synthetic_model(dir.path(), Category::Laptop, i, 4))
+        .collect();
+    let samples = SdfSamplesConfig::new()
+        .with_near_surface(200)
+        .with_uniform(50);
+    let cache = dir.path().join("sdf");
+    let train = AsdfDataset::build(&models, 2, 0, &samples, &cache, 0).unwrap();
+    let valid = AsdfDataset::build(&models, 1, 2, &samples, &cache, 0).unwrap();
+    assert_eq!(train.items.len(), 4);
+    assert_eq!(train.num_joints(), 1);
+    // Cached: six files, and a second build reads them back unchanged.
+    assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 6);
+    let again = AsdfDataset::build(&models, 2, 0, &samples, &cache, 0).unwrap();
+    assert_eq!(again.items[3].samples, train.items[3].samples);
+    // Every articulation code lies in [0, 1].
+    assert!(
+        train
+            .items
+            .iter()
+            .all(|i| i.articulation.iter().all(|&a| (0.0..=1.0).contains(&a)))
+    );
+
+    let run = dir.path().join("asdf");
+    let config = AsdfTrainingConfig::new()
+        .with_model(AsdfConfig::new().with_hidden(16).with_shape_dim(4))
+        .with_num_epochs(2)
+        .with_batch_size(2)
+        .with_samples_per_pose(64);
+    let d = DeviceChoice::Ndarray.device();
+    let model = train_asdf(&run, &train, &valid, 2, &config, &d, false).unwrap();
+    assert_eq!(model.num_instances(), 2);
+    assert_eq!(latest_checkpoint(&run), Some(2));
+    assert!(run.join("asdf.bpk").is_file() && run.join("config.json").is_file());
+    // A longer run resumes from epoch 2.
+    train_asdf(
+        &run,
+        &train,
+        &valid,
+        2,
+        &config.clone().with_num_epochs(3),
+        &d,
+        true,
+    )
+    .unwrap();
+    assert_eq!(latest_checkpoint(&run), Some(3));
+}
+
+#[test]
+fn a_group_whose_objects_differ_in_joint_count_is_an_error_naming_the_object() {
+    use artigraph::asset::synthetic::Category;
+    use artigraph::sdf::SdfSamplesConfig;
+    use artigraph::train::asdf::AsdfDataset;
+    let dir = tempfile::tempdir().unwrap();
+    let models = vec![
+        common::synthetic_model(dir.path(), Category::Laptop, 0, 4),
+        common::synthetic_model(dir.path(), Category::StorageFurniture, 0, 4),
+    ];
+    let samples = SdfSamplesConfig::new()
+        .with_near_surface(20)
+        .with_uniform(5);
+    let err = AsdfDataset::build(&models, 1, 0, &samples, &dir.path().join("sdf"), 0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("storage_furniture") && err.contains("movable joints"),
+        "{err}"
+    );
 }

@@ -14,9 +14,11 @@ use burn::tensor::activation::{relu, tanh};
 
 #[derive(Config, Debug)]
 pub struct AsdfConfig {
-    /// Training instances, one shape code each.
+    /// Training instances, one shape code each; set from the data when training.
+    #[config(default = 0)]
     pub num_instances: usize,
-    /// Joints per object, fixed per group of objects: the articulation code's length.
+    /// Joints per object, fixed per group of objects: the articulation code's length; set from the data.
+    #[config(default = 0)]
     pub num_joints: usize,
     /// The authors': 253 (with the articulation code, 256 inputs beside the point).
     #[config(default = 61)]
@@ -30,6 +32,12 @@ pub struct AsdfConfig {
     /// Standard deviation of the codes' initial values (DeepSDF: 0.01).
     #[config(default = 0.01)]
     pub code_init_std: f64,
+    /// The clamp δ of the training loss (DeepSDF: 0.1, for shapes in the unit sphere).
+    #[config(default = 0.1)]
+    pub delta: f64,
+    /// The weight of the codes' squared norm in the training loss (DeepSDF: 1e-4).
+    #[config(default = 1e-4)]
+    pub code_weight: f64,
 }
 
 impl AsdfConfig {
@@ -70,6 +78,8 @@ impl AsdfConfig {
                     ))
                 })
                 .collect(),
+            delta: self.delta,
+            code_weight: self.code_weight,
         }
     }
 }
@@ -118,6 +128,8 @@ impl AsdfDecoder {
 pub struct Asdf {
     pub decoder: AsdfDecoder,
     codes: Vec<Param<Tensor<1>>>,
+    delta: f64,
+    code_weight: f64,
 }
 
 /// A batch of SDF samples from several instances.
@@ -141,6 +153,11 @@ impl Asdf {
     /// Instance `i`'s shape code, [shape_dim].
     pub fn code(&self, i: usize) -> Tensor<1> {
         self.codes[i].val()
+    }
+
+    /// The training loss with the config's δ and code weight.
+    pub fn training_loss(&self, batch: &SdfBatch) -> Tensor<1> {
+        self.loss(batch, self.delta, self.code_weight)
     }
 
     /// Clamped L1 (DeepSDF's δ = `delta`) plus `code_weight` · the mean squared norm of the batch's codes. Only the
