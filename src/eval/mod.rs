@@ -2,6 +2,7 @@
 //! tables.
 
 pub mod arborescence;
+pub mod asdf;
 pub mod batch_metrics;
 pub mod evaluate;
 pub mod metrics;
