@@ -44,6 +44,12 @@ impl Limits {
     pub fn span(&self) -> f64 {
         self.upper - self.lower
     }
+
+    /// θ' = (q − lower) / span, clamped to [0, 1]: a state's place in the range, the GNN's state target and
+    /// A-SDF's articulation code.
+    pub fn fraction(&self, q: f64) -> f64 {
+        ((q - self.lower) / self.span()).clamp(0.0, 1.0)
+    }
 }
 
 /// One visual mesh of a link, placed in the link's frame.

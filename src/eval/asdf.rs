@@ -100,7 +100,7 @@ pub fn evaluate_asdf(
                 let Some(range) = joint.finite_range() else {
                     continue;
                 };
-                let err = (f - t as f64).abs() * (range.upper - range.lower);
+                let err = (f - t as f64).abs() * range.span();
                 match joint.kind {
                     JointKind::Prismatic => {
                         pris.0 += err * 100.0;

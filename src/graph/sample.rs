@@ -96,7 +96,7 @@ impl GraphSample {
                 let joint = &object.joints()[jt];
                 target.joint_type = JointType::of(joint.kind);
                 if let Some(l) = joint.finite_range() {
-                    target.state = Some((((q[jt] - l.lower) / l.span()).clamp(0.0, 1.0)) as f32);
+                    target.state = Some(l.fraction(q[jt]) as f32);
                     target.range = Some([l.lower as f32, l.upper as f32]);
                 }
             }

@@ -4,7 +4,7 @@
 //! The articulation code is each movable joint's state scaled into its range, θ' = (q − lower) / (upper − lower),
 //! the same quantity the GNN predicts, so that both methods' errors convert to degrees or cm the same way.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -58,10 +58,7 @@ pub fn articulation_code(model: &SurfaceModel, q: &[f64]) -> Option<Vec<f32>> {
         .iter()
         .zip(q)
         .filter(|(j, _)| j.kind.is_movable())
-        .map(|(j, &q)| {
-            let l = j.finite_range()?;
-            Some(((q - l.lower) / (l.upper - l.lower)) as f32)
-        })
+        .map(|(j, &q)| Some(j.finite_range()?.fraction(q) as f32))
         .collect()
 }
 
@@ -301,9 +298,4 @@ pub fn train_asdf(
     ));
     save_module_atomic(result.model.clone(), &dir.join(ASDF_FILE))?;
     Ok(result.model)
-}
-
-/// `<run>/asdf`.
-pub fn asdf_dir(run: &Path) -> PathBuf {
-    run.join("asdf")
 }
