@@ -3,7 +3,7 @@
 //! Burn's modules take channels-first input, so rows had to be transposed into them and back, and its BatchNorm
 //! in training transposes again to take its statistics; each copy is differentiated too. Here the statistics are
 //! means over the rows as they lie. Same modules, same records, same maths; measured on flex at [8192, 64], forward
-//! plus backward, BatchNorm went from 13.2 ms to 3.6 ms.
+//! plus backward, BatchNorm went from 13.2 ms to 3.2 ms.
 
 use burn::nn::{BatchNorm, GroupNorm};
 use burn::prelude::*;

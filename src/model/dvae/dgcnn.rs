@@ -41,16 +41,16 @@ impl EdgeConv {
         let h = self.linear.forward(edge); // [rows·k, out]
         let out = h.dims()[1];
         let h = group_norm_rows(&self.norm, h.reshape([batch, g * k, out])); // [batch, G·k, out]
-        leaky_relu(h.reshape([rows * k, out]), 0.2)
+        leaky_relu(h, 0.2)
             .reshape([rows, k, out])
             .max_dim(1)
             .squeeze_dim(1) // [rows, out]
     }
 }
 
-/// LeakyReLU as (1 − a) · ReLU(x) + a · x: the same function, and on both CPU backends about four times faster,
-/// forward and backward, than Burn's `leaky_relu`, which selects through a mask.
-fn leaky_relu(x: Tensor<2>, slope: f64) -> Tensor<2> {
+/// LeakyReLU as (1 − a) · ReLU(x) + a · x: the same function as Burn's `leaky_relu`, which selects through a mask,
+/// and faster forward plus backward at [8192, 64]: 8.4 → 1.8 ms on flex, 5.9 → 4.0 ms on ndarray.
+fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f64) -> Tensor<D> {
     relu(x.clone()) * (1.0 - slope) + x * slope
 }
 
@@ -95,10 +95,8 @@ impl Dgcnn {
         let f = self.output.forward(Tensor::cat(levels, 1)); // [rows, output]
         let out = f.dims()[1];
         leaky_relu(
-            group_norm_rows(&self.output_norm, f.reshape([batch, g, out]))
-                .reshape([batch * g, out]),
+            group_norm_rows(&self.output_norm, f.reshape([batch, g, out])),
             0.2,
         )
-        .reshape([batch, g, out])
     }
 }
