@@ -1,7 +1,7 @@
 //! SDF samples of one object in one joint state, DeepSDF's recipe: surface points displaced by Gaussian noise at
 //! two scales, plus points uniform in the padded bounding box, each with its signed distance. Cached on disk.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use burn::config::Config;
 use nalgebra::{Isometry3, Point3};
@@ -32,6 +32,8 @@ pub struct SdfSamplesConfig {
 /// An object's triangles in one joint state, in object coordinates.
 #[derive(Debug, Clone)]
 pub struct PosedMesh {
+    /// The object's file, named in errors; a placeholder for a mesh built in memory.
+    source: PathBuf,
     mesh: TriMesh,
     sampler: SurfaceSampler,
     triangles: Vec<[Point3<f64>; 3]>,
@@ -53,7 +55,10 @@ impl PosedMesh {
             mesh.triangles
                 .extend(link.triangles.iter().map(|t| t.map(|i| i + offset)));
         }
-        Self::from_mesh(mesh)
+        Self {
+            source: model.object.source().to_path_buf(),
+            ..Self::from_mesh(mesh)
+        }
     }
 
     pub fn from_mesh(mesh: TriMesh) -> Self {
@@ -61,6 +66,7 @@ impl PosedMesh {
             .map(|t| mesh.triangle(t))
             .collect();
         Self {
+            source: PathBuf::from("<mesh in memory>"),
             sampler: SurfaceSampler::new(&mesh),
             mesh,
             triangles,
@@ -104,7 +110,7 @@ impl PosedMesh {
             Some(b) if self.sampler.area() > 0.0 => b,
             _ => {
                 return Err(crate::Error::Invalid {
-                    path: "<posed mesh>".into(),
+                    path: self.source.clone(),
                     problem: "no triangle has area, so there is no surface to sample".into(),
                 });
             }
