@@ -134,9 +134,7 @@ impl ChamferPooling {
         let groups = chamfer.len() / num_parts.max(1);
         let chamfer =
             Tensor::from_data(TensorData::new(chamfer, [groups, num_parts]), &phi.device());
-        let weights = self.weights(chamfer);
-        let psi = self.pool(weights.clone(), phi);
-        (weights, psi)
+        self.weigh_and_pool(chamfer, phi)
     }
 
     /// The whole of equation 3 for one cloud; returns (M [G, K], ψ [K, token_dim]).
@@ -150,6 +148,11 @@ impl ChamferPooling {
         phi: Tensor<2>,
     ) -> (Tensor<2>, Tensor<2>) {
         let chamfer = self.chamfer_matrix(cloud, labels, members, group_size, num_parts);
+        self.weigh_and_pool(chamfer, phi)
+    }
+
+    /// (M, ψ) from the Chamfer matrix, whichever form computed it.
+    fn weigh_and_pool(&self, chamfer: Tensor<2>, phi: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
         let weights = self.weights(chamfer);
         let psi = self.pool(weights.clone(), phi);
         (weights, psi)
