@@ -256,3 +256,36 @@ fn a_dataset_config_builds_three_disjoint_splits() {
     config.categories = vec!["sofa".into()];
     assert!(config.build().unwrap_err().to_string().contains("sofa"));
 }
+
+#[test]
+fn each_sample_records_the_pose_its_joint_state_was_drawn_for() {
+    use artigraph::graph::GraphDataset;
+    let dir = tempfile::tempdir().unwrap();
+    let table = common::name_table();
+    let capture = CaptureConfig::new().with_num_points(64);
+    let models: Vec<_> = (0..2)
+        .map(|i| common::synthetic_model(dir.path(), Category::Laptop, i, 3))
+        .collect();
+    let refs: Vec<_> = models.iter().collect();
+    let data = GraphDataset::build(&refs, 3, &capture, 7, &table).unwrap();
+    let poses: Vec<usize> = data.samples.iter().map(|s| s.pose).collect();
+    assert_eq!(poses, [0, 1, 2, 0, 1, 2]);
+    // The state is the one `pose_rng` draws for that pose, so another method can be given the same one.
+    for s in &data.samples {
+        let model = models
+            .iter()
+            .find(|m| m.object.id() == s.object_id)
+            .unwrap();
+        let q = sample_state(&model.object, &mut pose_rng(7, &s.object_id, s.pose));
+        let (j, joint) = model
+            .object
+            .joints()
+            .iter()
+            .enumerate()
+            .find(|(_, j)| j.kind.is_movable())
+            .unwrap();
+        let expected = joint.finite_range().unwrap().fraction(q[j]) as f32;
+        let state = s.edges.iter().find_map(|e| e.state).unwrap();
+        assert_eq!(state, expected, "{} pose {}", s.object_id, s.pose);
+    }
+}

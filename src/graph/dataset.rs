@@ -208,37 +208,16 @@ impl GraphDataset {
             .flat_map(|m| (0..poses_per_instance).map(move |p| (m, p)))
             .collect();
         let progress = bar(jobs.len() as u64, "graph samples");
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let chunk = jobs.len().div_ceil(threads).max(1);
-        let results: Vec<crate::Result<Vec<GraphSample>>> = std::thread::scope(|scope| {
-            let handles: Vec<_> = jobs
-                .chunks(chunk)
-                .map(|part| {
-                    let progress = progress.clone();
-                    scope.spawn(move || {
-                        part.iter()
-                            .map(|&(m, pose)| {
-                                let model = models[m];
-                                let mut rng = pose_rng(seed, model.object.id(), pose);
-                                let q = sample_state(&model.object, &mut rng);
-                                let cloud = model.capture(&q, capture, &mut rng)?;
-                                progress.inc(1);
-                                GraphSample::new(model, cloud, &q, table)
-                            })
-                            .collect()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().expect("a sample worker panicked"))
-                .collect()
-        });
+        let samples = crate::parallel::try_map(&jobs, |&(m, pose)| {
+            let model = models[m];
+            let mut rng = pose_rng(seed, model.object.id(), pose);
+            let q = sample_state(&model.object, &mut rng);
+            let cloud = model.capture(&q, capture, &mut rng)?;
+            progress.inc(1);
+            let sample = GraphSample::new(model, cloud, &q, table)?;
+            Ok(GraphSample { pose, ..sample })
+        })?;
         progress.finish_and_clear();
-        let mut samples = Vec::with_capacity(jobs.len());
-        for part in results {
-            samples.extend(part?);
-        }
         Ok(Self { samples })
     }
 }

@@ -40,6 +40,9 @@ pub struct EdgeTarget {
 pub struct GraphSample {
     pub object_id: String,
     pub category: String,
+    /// Which of the object's drawn joint states this is (`pose_rng`'s pose), so that other methods can be run on
+    /// the same state.
+    pub pose: usize,
     /// [num_points, 3] and [num_points]: the cloud, labels in 0..num_nodes.
     pub points: Vec<[f32; 3]>,
     pub labels: Vec<u32>,
@@ -104,6 +107,7 @@ impl GraphSample {
         Ok(Self {
             object_id: object.id().to_string(),
             category: object.category().to_string(),
+            pose: 0,
             points: cloud.points,
             labels: cloud.labels,
             scale: cloud.scale as f32,

@@ -89,7 +89,7 @@ impl AsdfDataset {
     /// `poses` joint states of every instance (instance i is `models[i]`), with their SDF samples, cached in
     /// `cache` as `<object>-<pose>.sdf`. Every instance must have the same number of movable joints, each with a
     /// finite range; an instance that does not is an error naming it. `pose_offset` keeps validation poses apart
-    /// from training ones.
+    /// from training ones. Poses are sampled on every core, each from its own `pose_rng`.
     pub fn build(
         models: &[SurfaceModel],
         poses: usize,
@@ -99,39 +99,43 @@ impl AsdfDataset {
         seed: u64,
     ) -> crate::Result<Self> {
         std::fs::create_dir_all(cache).map_err(|e| Error::io(cache, e))?;
-        let mut items = Vec::with_capacity(models.len() * poses);
-        let mut joints = None;
-        let progress = crate::progress::bar((models.len() * poses) as u64, "SDF samples");
-        for (instance, model) in models.iter().enumerate() {
+        let jobs: Vec<(usize, usize)> = (0..models.len())
+            .flat_map(|m| (pose_offset..pose_offset + poses).map(move |p| (m, p)))
+            .collect();
+        let progress = crate::progress::bar(jobs.len() as u64, "SDF samples");
+        let one = |&(instance, pose): &(usize, usize)| -> crate::Result<AsdfItem> {
+            let model = &models[instance];
             let id = model.object.id();
-            for pose in pose_offset..pose_offset + poses {
-                let mut rng = pose_rng(seed, id, pose);
-                let q = sample_state(&model.object, &mut rng);
-                let articulation = articulation_code(model, &q).ok_or_else(|| Error::Invalid {
-                    path: model.object.source().to_path_buf(),
-                    problem: "a movable joint has no finite range, which an articulation code cannot hold"
+            let mut rng = pose_rng(seed, id, pose);
+            let q = sample_state(&model.object, &mut rng);
+            let articulation = articulation_code(model, &q).ok_or_else(|| Error::Invalid {
+                path: model.object.source().to_path_buf(),
+                problem:
+                    "a movable joint has no finite range, which an articulation code cannot hold"
                         .into(),
-                })?;
-                if *joints.get_or_insert(articulation.len()) != articulation.len() {
-                    return Err(Error::Invalid {
-                        path: model.object.source().to_path_buf(),
-                        problem: format!(
-                            "{} movable joints where the group's other objects have {}",
-                            articulation.len(),
-                            joints.unwrap_or(0)
-                        ),
-                    });
-                }
-                let path = cache.join(format!("{id}-{pose}.sdf"));
-                let samples = SdfSamples::cached(&path, || {
-                    PosedMesh::new(model, &q).samples(config, &mut rng)
-                })?;
-                items.push(AsdfItem {
-                    instance,
-                    articulation,
-                    samples: Arc::new(samples),
+            })?;
+            let path = cache.join(format!("{id}-{pose}.sdf"));
+            let samples = SdfSamples::cached(&path, || {
+                PosedMesh::new(model, &q).samples(config, &mut rng)
+            })?;
+            progress.inc(1);
+            Ok(AsdfItem {
+                instance,
+                articulation,
+                samples: Arc::new(samples),
+            })
+        };
+        let items = crate::parallel::try_map(&jobs, one)?;
+        if let Some(first) = items.first() {
+            let joints = first.articulation.len();
+            if let Some(other) = items.iter().find(|i| i.articulation.len() != joints) {
+                return Err(Error::Invalid {
+                    path: models[other.instance].object.source().to_path_buf(),
+                    problem: format!(
+                        "{} movable joints where the group's other objects have {joints}",
+                        other.articulation.len()
+                    ),
                 });
-                progress.inc(1);
             }
         }
         progress.finish_and_clear();
