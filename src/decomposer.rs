@@ -36,7 +36,7 @@ use crate::model::dvae::DiscreteVae;
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::mpnn::Mpnn;
 use crate::model::pooling::ChamferPooling;
-use crate::train::gnn::{Features, cloud_features};
+use crate::train::gnn::{Features, GnnTrainingConfig, cloud_features};
 use crate::train::run::{RunConfig, TrainedRun};
 use crate::train::tokens::{GroupedCloud, grouped_tensors};
 
@@ -136,6 +136,13 @@ impl Decomposer {
             device: device.clone(),
             config,
         }
+    }
+
+    /// The same run with another of its trained GNNs (an ablation's T), to compare them end to end.
+    pub fn with_gnn(mut self, gnn: &GnnTrainingConfig, mpnn: Mpnn) -> Self {
+        self.config.gnn = gnn.clone();
+        self.mpnn = mpnn;
+        self
     }
 
     pub fn config(&self) -> &RunConfig {

@@ -38,8 +38,9 @@ fn the_paper_configs_have_the_authors_sizes() {
 
 #[test]
 fn each_table3_category_config_is_the_default_on_that_category() {
-    use artigraph::eval::evaluate::{TABLE3, category_config};
-    for (_, category) in TABLE3 {
+    use artigraph::eval::table3::{TABLE3, category_config};
+    for group in TABLE3 {
+        let category = group.category;
         let shipped: serde_json::Value =
             serde_json::from_str(&config(&format!("{category}.json")).to_string()).unwrap();
         let expected: serde_json::Value =

@@ -134,3 +134,30 @@ fn categories_parse_in_both_spellings() {
     }
     assert_eq!(Category::parse("sofa"), None);
 }
+
+#[test]
+fn doors_come_with_lever_and_pull_handles_and_table3_groups_select_them() {
+    use artigraph::eval::table3::TABLE3;
+    let dir = tempfile::tempdir().unwrap();
+    let single = TABLE3.iter().find(|g| g.category == "door").unwrap();
+    let (mut lever, mut pull) = (0, 0);
+    for index in 0..20 {
+        let model = common::synthetic_model(dir.path(), Category::Door, index, 0);
+        let object = &model.object;
+        assert!(
+            object.joint_count(JointKind::Revolute) >= 1,
+            "every door has its hinge"
+        );
+        if object.joint_count(JointKind::Revolute) == 2 {
+            lever += 1;
+            assert!(!single.signature.matches(object));
+        } else {
+            pull += 1;
+            assert!(single.signature.matches(object));
+        }
+    }
+    assert!(
+        lever > 3 && pull > 3,
+        "{lever} lever and {pull} pull handles"
+    );
+}

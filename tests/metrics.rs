@@ -5,7 +5,7 @@ mod common;
 use artigraph::asset::synthetic::Category;
 use artigraph::cloud::{CaptureConfig, sample_state};
 use artigraph::eval::metrics::{MetricsAccumulator, ObjectPrediction};
-use artigraph::graph::{GraphSample, JointType, pair_index, pose_rng};
+use artigraph::graph::{EdgeTarget, GraphSample, JointType, pair_index, pose_rng};
 
 fn sample(category: Category, index: usize) -> GraphSample {
     let dir = tempfile::tempdir().unwrap();
@@ -72,8 +72,14 @@ fn a_perfect_prediction_scores_perfectly() {
 #[test]
 fn known_errors_give_known_figures() {
     let table = common::name_table();
-    // A door: frame → door (revolute), door → handle (revolute).
-    let s = sample(Category::Door, 1);
+    // A door with a lever: frame → door (revolute), door → handle (revolute).
+    let s = (0..)
+        .map(|i| sample(Category::Door, i))
+        .find(|s| {
+            let revolute = |e: &&EdgeTarget| e.joint_type == Some(JointType::Revolute);
+            s.edges.iter().filter(revolute).count() == 2
+        })
+        .unwrap();
     let mut p = perfect(&s, &table);
     // The hinge is the joint out of the root, the one node that is nobody's child.
     let is_child = |n: u32| {

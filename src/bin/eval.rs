@@ -7,10 +7,9 @@ use std::path::PathBuf;
 use anyhow::Result;
 use artigraph::atomic::write_atomic;
 use artigraph::device::{DeviceChoice, on_pool};
-use artigraph::eval::evaluate::{
-    ablation_categories, ablation_iterations, evaluate_data, evaluate_run,
-};
-use artigraph::eval::report::{ReportRow, rows_json, table1_markdown, table3_markdown};
+use artigraph::eval::evaluate::{ablation_iterations, evaluate_data, evaluate_run};
+use artigraph::eval::report::{rows_json, table1_markdown};
+use artigraph::eval::table3::{Table3Config, ablation_categories, table3_markdown};
 use artigraph::train::run::RunConfig;
 use clap::{Parser, ValueEnum};
 
@@ -18,7 +17,8 @@ use clap::{Parser, ValueEnum};
 enum Ablation {
     /// Table 1: T = 1, 3, 5 on one shared tokenizer.
     Iterations,
-    /// Table 3: per-category training on the six categories of the paper's Appendix C.
+    /// Table 3: per group of the paper's Appendix C, our model (trained per category) beside A-SDF on the same
+    /// test poses, with both methods' inference times.
     Categories,
 }
 
@@ -43,7 +43,15 @@ struct Args {
     /// Where `--ablation categories` looks for `<category>.json`.
     #[arg(long, default_value = "configs")]
     configs: PathBuf,
-    /// T values of `--ablation iterations`.
+    /// `--ablation categories`: test objects per group both methods run on (0: all), and poses of each.
+    #[arg(long, default_value_t = 10)]
+    compared_objects: usize,
+    #[arg(long, default_value_t = 1)]
+    compared_poses: usize,
+    /// `--ablation categories`: only these groups' categories (default: all six).
+    #[arg(long, value_delimiter = ',')]
+    categories: Vec<String>,
+    /// T values of the ablations.
     #[arg(long, value_delimiter = ',', default_value = "1,3,5")]
     iterations: Vec<usize>,
     #[arg(long, value_enum, default_value = "ndarray")]
@@ -67,23 +75,31 @@ fn run(args: Args) -> Result<()> {
             None => RunConfig::embedded(),
         })
     };
-    let (rows, markdown, file): (Vec<ReportRow>, String, PathBuf) = match args.ablation {
+    let (json, markdown, file): (String, String, PathBuf) = match args.ablation {
         Some(Ablation::Iterations) => {
             let config = base()?;
             let rows = ablation_iterations(&config, &args.iterations, &device)?;
             let md = table1_markdown("T", &rows);
             (
-                rows,
+                rows_json(&rows),
                 md,
                 config.run_dir().join("ablation").join("iterations.md"),
             )
         }
         Some(Ablation::Categories) => {
             let config = base()?;
-            let rows = ablation_categories(&config, &args.configs, &device)?;
+            let table3 = Table3Config::new()
+                .with_iterations(args.iterations.clone())
+                .with_compared_objects(args.compared_objects)
+                .with_categories(args.categories.clone());
+            let table3 = Table3Config {
+                asdf_eval: table3.asdf_eval.clone().with_poses(args.compared_poses),
+                ..table3
+            };
+            let rows = ablation_categories(&config, &args.configs, &table3, &device)?;
             let md = table3_markdown(&rows);
             (
-                rows,
+                serde_json::to_string_pretty(&rows).unwrap_or_default(),
                 md,
                 config.run_dir().join("ablation").join("categories.md"),
             )
@@ -98,19 +114,19 @@ fn run(args: Args) -> Result<()> {
                         md.push_str(&format!("- {}: {}\n", s.path.display(), s.reason));
                     }
                 }
-                (result.rows, md, args.run.join("eval-data.md"))
+                (rows_json(&result.rows), md, args.run.join("eval-data.md"))
             }
             None => {
                 let row = evaluate_run(&args.run, &device)?;
                 let md = table1_markdown("run", std::slice::from_ref(&row));
-                (vec![row], md, args.run.join("eval.md"))
+                (rows_json(&[row]), md, args.run.join("eval.md"))
             }
         },
     };
     print!("{markdown}");
     write_atomic(&file, markdown.as_bytes())?;
-    if let Some(json) = &args.json {
-        write_atomic(json, rows_json(&rows).as_bytes())?;
+    if let Some(path) = &args.json {
+        write_atomic(path, json.as_bytes())?;
     }
     Ok(())
 }

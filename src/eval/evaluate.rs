@@ -6,16 +6,17 @@ use std::sync::Arc;
 use burn::prelude::*;
 
 use super::report::ReportRow;
+use super::table3::gnn_for_iterations;
 use crate::asset::{load_geometry, load_object, object_dirs};
 use crate::cloud::SurfaceModel;
 use crate::error::Error;
 use crate::graph::{GraphDataset, GraphSample};
 use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
-use crate::train::gnn::{GNN_FILE, PartDataset, evaluate_gnn};
+use crate::train::gnn::{PartDataset, evaluate_gnn};
 use crate::train::run::{
-    RunConfig, TrainedRun, ensure_data, ensure_gnn, ensure_gnn_in, ensure_part_embeddings,
-    ensure_tokenizer, features_of, save_run_config,
+    RunConfig, TrainedRun, ensure_data, ensure_gnn_in, ensure_part_embeddings, ensure_tokenizer,
+    features_of, save_run_config,
 };
 
 /// An object of a data folder that could not be evaluated, and why.
@@ -141,7 +142,10 @@ pub fn evaluate_data(
 }
 
 /// Everything of a run up to its cached ψ: data, tokenizer, embeddings.
-fn prepare(config: &RunConfig, device: &Device) -> crate::Result<crate::train::run::PartData> {
+pub(crate) fn prepare(
+    config: &RunConfig,
+    device: &Device,
+) -> crate::Result<crate::train::run::PartData> {
     save_run_config(config)?;
     ensure_data(&config.tokenizer_data, &config.generate)?;
     let (tokenizer, _) = ensure_tokenizer(config, device, false)?;
@@ -160,83 +164,13 @@ pub fn ablation_iterations(
     let objects = count_objects(&parts.splits.test);
     let mut rows = Vec::new();
     for &t in iterations {
-        let gnn = config
-            .gnn
-            .clone()
-            .with_model(config.gnn.model.clone().with_iterations(t));
-        let own = config.run_dir().join("gnn");
-        // The run's own GNN is reused only when it was trained with exactly this config.
-        let same = std::fs::read_to_string(own.join("config.json"))
-            .is_ok_and(|saved| saved == gnn.to_string());
-        let dir = if same && own.join(GNN_FILE).exists() {
-            own
-        } else {
-            config
-                .run_dir()
-                .join("ablation")
-                .join("iterations")
-                .join(format!("T{t}"))
-        };
+        let (gnn, dir) = gnn_for_iterations(config, t);
         println!("T = {t}: {}", dir.display());
         let metrics = ensure_gnn_in(config, &gnn, &dir, &parts, device, false)?;
         rows.push(ReportRow {
             label: format!("T = {t}"),
             group: None,
             objects,
-            samples: parts.test.len(),
-            metrics,
-        });
-    }
-    Ok(rows)
-}
-
-/// The paper's Table 3 groups and their categories.
-pub const TABLE3: [(&str, &str); 6] = [
-    ("double revolute", "storage_furniture"),
-    ("double revolute", "eyeglasses"),
-    ("single revolute", "door"),
-    ("single revolute", "laptop"),
-    ("single prismatic", "trash_can"),
-    ("single prismatic", "table"),
-];
-
-/// The config of one Table 3 category: `base` trained on that category alone in `checkpoints/<category>`, with
-/// the tokenizer of `base`'s run (Point-BERT's tokenizer is likewise pretrained once and frozen).
-pub fn category_config(base: &RunConfig, category: &str) -> RunConfig {
-    let mut config = base.clone();
-    config.run_dir = format!("checkpoints/{category}");
-    config.tokenizer_data.categories = vec![category.to_string()];
-    config.parts_data.categories = vec![category.to_string()];
-    config.tokenizer_run = Some(base.run_dir.clone());
-    config
-}
-
-/// The paper's Table 3: one run per category (`configs/<category>.json` when present, else
-/// [`category_config`] of `base`), each trained unless its GNN exists, then evaluated on its test split.
-pub fn ablation_categories(
-    base: &RunConfig,
-    configs_dir: &Path,
-    device: &Device,
-) -> crate::Result<Vec<ReportRow>> {
-    // The shared tokenizer first.
-    save_run_config(base)?;
-    ensure_data(&base.tokenizer_data, &base.generate)?;
-    ensure_tokenizer(base, device, false)?;
-    let mut rows = Vec::new();
-    for (group, category) in TABLE3 {
-        let path = configs_dir.join(format!("{category}.json"));
-        let config = if path.exists() {
-            RunConfig::load(&path)?
-        } else {
-            category_config(base, category)
-        };
-        println!("{category}: {}", config.run_dir);
-        let parts = prepare(&config, device)?;
-        let metrics = ensure_gnn(&config, &parts, device, false)?;
-        rows.push(ReportRow {
-            label: category.to_string(),
-            group: Some(group.to_string()),
-            objects: count_objects(&parts.splits.test),
             samples: parts.test.len(),
             metrics,
         });

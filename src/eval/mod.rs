@@ -7,3 +7,4 @@ pub mod batch_metrics;
 pub mod evaluate;
 pub mod metrics;
 pub mod report;
+pub mod table3;

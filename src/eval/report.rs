@@ -48,27 +48,6 @@ pub fn table1_markdown(first_column: &str, rows: &[ReportRow]) -> String {
     out
 }
 
-/// The paper's Table 3: joint-state errors per group and category.
-pub fn table3_markdown(rows: &[ReportRow]) -> String {
-    let mut out = String::from(
-        "| group | category | objects | rev err (°) | pris err (cm) | type acc | tree acc |\n|---|---|---|---|---|---|---|\n",
-    );
-    for r in rows {
-        let m = &r.metrics;
-        out.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} |\n",
-            r.group.as_deref().unwrap_or(""),
-            r.label,
-            r.objects,
-            figure(m.rev_err_deg, 1),
-            figure(m.pris_err_cm, 1),
-            figure(m.type_acc, 3),
-            figure(m.tree_acc, 3),
-        ));
-    }
-    out
-}
-
 /// The rows as a JSON array.
 pub fn rows_json(rows: &[ReportRow]) -> String {
     serde_json::to_string_pretty(rows).unwrap_or_default()
@@ -99,11 +78,6 @@ mod tests {
         assert!(
             t1.ends_with("| T = 1 | 1.000 | 0.500 | 0.250 | 3.0 | – | 1.000 | 1.000 |\n"),
             "{t1}"
-        );
-        let t3 = table3_markdown(std::slice::from_ref(&row));
-        assert!(
-            t3.contains("| single revolute | T = 1 | 2 | 3.0 | – |"),
-            "{t3}"
         );
         let json: serde_json::Value = serde_json::from_str(&rows_json(&[row])).unwrap();
         assert_eq!(json[0]["label"], "T = 1");

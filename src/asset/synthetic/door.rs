@@ -1,8 +1,12 @@
-//! Doors: a fixed frame, a door leaf on a vertical hinge, and a lever handle on its own revolute joint.
+//! Doors: a fixed frame, a door leaf on a vertical hinge, and a handle: half of them a lever on its own revolute
+//! joint, half a fixed pull handle (the single-revolute doors of the paper's Table 3).
 
 use rand::{Rng, RngExt};
 
 use super::{Category, Mount, SyntheticObject, boxes, cuboid};
+
+/// Chance that the handle is fixed to the leaf rather than a lever on its own hinge.
+const PULL_HANDLE_CHANCE: f64 = 0.5;
 
 pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let w = rng.random_range(0.75..1.1);
@@ -56,7 +60,11 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
     ]);
     // Pressing the grip down turns it about the door normal (x); the sign follows the grip's side.
     let latch = rng.random_range(0.6..1.0);
-    let lever = Mount::revolute([lx1, handle_y, hz], [-lever_dir, 0.0, 0.0], latch);
-    object.add(door, "handle", lever, handle);
+    let mount = if rng.random_bool(PULL_HANDLE_CHANCE) {
+        Mount::fixed([lx1, handle_y, hz])
+    } else {
+        Mount::revolute([lx1, handle_y, hz], [-lever_dir, 0.0, 0.0], latch)
+    };
+    object.add(door, "handle", mount, handle);
     object
 }
