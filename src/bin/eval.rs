@@ -43,9 +43,10 @@ struct Args {
     /// Where `--ablation categories` looks for `<category>.json`.
     #[arg(long, default_value = "configs")]
     configs: PathBuf,
-    /// `--ablation categories`: test objects per group both methods run on (0: all), and poses of each.
+    /// `--ablation categories`: test objects per group that both methods run on, the first by id (0: all).
     #[arg(long, default_value_t = 10)]
     compared_objects: usize,
+    /// `--ablation categories`: poses of each compared object (the GNN's test poses 0, 1, ...).
     #[arg(long, default_value_t = 1)]
     compared_poses: usize,
     /// `--ablation categories`: only these groups' categories (default: all six).
