@@ -225,14 +225,7 @@ fn ensure_asdf(
         &cache,
         seed,
     )?;
-    let full = AsdfTrainingConfig {
-        model: config
-            .model
-            .clone()
-            .with_num_instances(models.len())
-            .with_num_joints(train.num_joints()),
-        ..config.clone()
-    };
+    let full = config.for_data(models.len(), train.num_joints());
     let same = std::fs::read_to_string(dir.join("config.json"))
         .is_ok_and(|saved| saved == full.to_string());
     let path = dir.join(ASDF_FILE);

@@ -49,6 +49,20 @@ pub struct AsdfTrainingConfig {
     pub seed: u64,
 }
 
+impl AsdfTrainingConfig {
+    /// The config as trained and saved: the model's instance and joint counts set from the data.
+    pub fn for_data(&self, num_instances: usize, num_joints: usize) -> Self {
+        Self {
+            model: self
+                .model
+                .clone()
+                .with_num_instances(num_instances)
+                .with_num_joints(num_joints),
+            ..self.clone()
+        }
+    }
+}
+
 /// Each movable joint's state scaled into its range; `None` when a movable joint has no finite range (a
 /// continuous joint), which A-SDF's fixed-length code cannot hold.
 pub fn articulation_code(model: &SurfaceModel, q: &[f64]) -> Option<Vec<f32>> {
@@ -265,15 +279,7 @@ pub fn train_asdf(
             ),
         });
     }
-    let model_config = config
-        .model
-        .clone()
-        .with_num_instances(num_instances)
-        .with_num_joints(train.num_joints());
-    let config = AsdfTrainingConfig {
-        model: model_config,
-        ..config.clone()
-    };
+    let config = config.for_data(num_instances, train.num_joints());
     write_atomic(&dir.join("config.json"), config.to_string().as_bytes())?;
     device.seed(config.seed);
     let loader_train =
