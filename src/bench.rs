@@ -111,7 +111,7 @@ pub fn mpnn_train(choice: DeviceChoice, iterations: usize, repeats: Repeats) -> 
         &device,
     );
     let mut model = paper_mpnn(iterations).init(&device);
-    let mut optim = AdamConfig::new().init();
+    let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
     let seconds = time(repeats, || {
         let loss = stand_in_loss(&model, &psi, &edges);
         let grads = GradientsParams::from_grads(loss.backward(), &model);
@@ -176,7 +176,7 @@ pub fn dvae_train(choice: DeviceChoice, config: &DvaeConfig, repeats: Repeats) -
     let clouds = grouped_clouds(32, config);
     let input = grouped_tensors(&clouds, &device);
     let mut model = config.init(&device);
-    let mut optim = AdamConfig::new().init();
+    let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
     let seconds = time(repeats, || {
         let out = model.forward(&input, 1.0, false);
         let loss = model.loss(&input, &out, 0.1).total;

@@ -451,7 +451,11 @@ pub fn train_gnn(
     } else {
         config.learning_rate.into()
     };
-    let result = training.launch(Learner::new(model, config.optimizer.init(), scheduler));
+    let result = training.launch(Learner::new(
+        model,
+        super::adam::adam_optimizer(&config.optimizer),
+        scheduler,
+    ));
     let path = dir.join(GNN_FILE);
     save_module_atomic(result.model, &path)?;
     load_gnn(&path, config, device)

@@ -1,0 +1,202 @@
+//! Adam as one pass over each parameter's values, for [`AdamConfig`]s without AMSGrad or weight decay.
+//!
+//! Burn's Adam is twelve tensor ops per parameter, each a pass over memory and an allocation. On these small
+//! networks that was a fifth of a training step. This is the same update, the same state (so records load either
+//! way), run on the host buffers that the CPU backends hand out without copying when they hold the only reference.
+
+use burn::optim::{
+    AdamConfig, AdamState, AdaptiveMomentumState, LearningRate, ModuleOptimizer, Optimizer,
+};
+use burn::prelude::*;
+use burn::tensor::DType;
+
+/// The optimizer `config` asks for: [`FusedAdam`] where it computes the same update as Burn's Adam, Burn's Adam
+/// otherwise (AMSGrad, weight decay, or a config that does not read back).
+pub fn adam_optimizer(config: &AdamConfig) -> ModuleOptimizer {
+    let Some(fused) = FusedAdam::from_config(config) else {
+        return config.init();
+    };
+    let clipping = serde_json::to_value(config)
+        .ok()
+        .and_then(|v| v.get("grad_clipping").cloned())
+        .and_then(|v| {
+            serde_json::from_value::<Option<burn::optim::grad_clipping::GradientClippingConfig>>(v)
+                .ok()
+        })
+        .flatten();
+    let optim = ModuleOptimizer::from(fused);
+    match clipping {
+        Some(c) => optim.with_grad_clipping(c.init()),
+        None => optim,
+    }
+}
+
+/// Adam's update for f32 parameters in one loop; other dtypes go through Burn's Adam.
+#[derive(Clone)]
+pub struct FusedAdam {
+    beta_1: f32,
+    beta_2: f32,
+    epsilon: f32,
+    /// For what the fused loop does not handle.
+    fallback: burn::optim::Adam,
+}
+
+impl FusedAdam {
+    /// `None` when `config` uses AMSGrad or weight decay, which the fused loop does not implement.
+    pub fn from_config(config: &AdamConfig) -> Option<Self> {
+        let value = serde_json::to_value(config).ok()?;
+        let number = |key: &str| value.get(key)?.as_f64().map(|v| v as f32);
+        if value.get("amsgrad")?.as_bool()? || !value.get("weight_decay")?.is_null() {
+            return None;
+        }
+        Some(Self {
+            beta_1: number("beta_1")?,
+            beta_2: number("beta_2")?,
+            epsilon: number("epsilon")?,
+            fallback: config.build(),
+        })
+    }
+}
+
+impl Optimizer for FusedAdam {
+    type State<const D: usize> = AdamState<D>;
+
+    fn step<const D: usize>(
+        &self,
+        lr: LearningRate,
+        tensor: Tensor<D>,
+        grad: Tensor<D>,
+        state: Option<Self::State<D>>,
+    ) -> (Tensor<D>, Option<Self::State<D>>) {
+        let f32s = |t: &Tensor<D>| t.dtype() == DType::F32;
+        let state_f32 = state
+            .as_ref()
+            .is_none_or(|s| f32s(&s.momentum.moment_1) && f32s(&s.momentum.moment_2));
+        if !(f32s(&tensor) && f32s(&grad) && state_f32) {
+            return self.fallback.step(lr, tensor, grad, state);
+        }
+        let device = tensor.device();
+        let shape = tensor.shape();
+        let (time, m, v) = match state {
+            Some(s) => (
+                s.momentum.time + 1,
+                s.momentum.moment_1.into_data(),
+                s.momentum.moment_2.into_data(),
+            ),
+            None => {
+                let zeros = Tensor::<D>::zeros(shape, &device).into_data();
+                (1, zeros.clone(), zeros)
+            }
+        };
+        let (mut p, g, mut m, mut v) = (tensor.into_data(), grad.into_data(), m, v);
+        let (Ok(ps), Ok(gs), Ok(ms), Ok(vs)) = (
+            p.as_mut_slice::<f32>(),
+            g.as_slice::<f32>(),
+            m.as_mut_slice::<f32>(),
+            v.as_mut_slice::<f32>(),
+        ) else {
+            unreachable!("every dtype was checked to be f32");
+        };
+        let t = time as i32;
+        let correction_2 = (1.0 - self.beta_2.powi(t)).sqrt();
+        let factor = correction_2 / (1.0 - self.beta_1.powi(t));
+        let eps = self.epsilon * correction_2;
+        let lr = lr as f32;
+        let (b1, b2) = (self.beta_1, self.beta_2);
+        for (((p, &g), m), v) in ps.iter_mut().zip(gs).zip(ms.iter_mut()).zip(vs.iter_mut()) {
+            *m = *m * b1 + g * (1.0 - b1);
+            *v = *v * b2 + g * g * (1.0 - b2);
+            *p -= *m * factor / (v.sqrt() + eps) * lr;
+        }
+        let tensor = |data| Tensor::<D>::from_data(data, &device);
+        let momentum = AdaptiveMomentumState::new(time, tensor(m), tensor(v));
+        (tensor(p), Some(AdamState::new(momentum)))
+    }
+
+    fn to_device<const D: usize>(mut state: Self::State<D>, device: &Device) -> Self::State<D> {
+        state.momentum = state.momentum.to_device(device);
+        state
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::nn::{Linear, LinearConfig};
+    use burn::optim::GradientsParams;
+
+    fn values(model: &Linear) -> Vec<f32> {
+        let mut out: Vec<f32> = model.weight.val().into_data().try_to_vec_as().unwrap();
+        out.extend(
+            model
+                .bias
+                .as_ref()
+                .unwrap()
+                .val()
+                .into_data()
+                .try_to_vec_as::<f32>()
+                .unwrap(),
+        );
+        out
+    }
+
+    /// `steps` steps of `optim` on a fixed input, the gradient's scale changing each step.
+    fn train(optim: &mut ModuleOptimizer, mut model: Linear, steps: &[f32]) -> Linear {
+        let device = model.weight.val().device();
+        let input = Tensor::<2>::from_floats([[0.5, -1.0, 2.0], [1.5, 0.25, -0.75]], &device);
+        for &scale in steps {
+            let loss = model.forward(input.clone()).powi_scalar(2).sum() * scale;
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(1e-2, model, grads);
+        }
+        model
+    }
+
+    fn close(a: &[f32], b: &[f32]) {
+        assert_eq!(a.len(), b.len());
+        for (a, b) in a.iter().zip(b) {
+            assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn fused_adam_takes_burns_adam_steps() {
+        for choice in [
+            crate::device::DeviceChoice::Ndarray,
+            crate::device::DeviceChoice::Flex,
+        ] {
+            let device = choice.device().autodiff();
+            let model = LinearConfig::new(3, 4).init(&device);
+            let steps = [1.0, 0.3, -2.0, 0.01, 1.0];
+            let config = AdamConfig::new().with_epsilon(1e-6);
+            let burns = train(&mut config.init(), model.clone(), &steps);
+            let ours = train(&mut adam_optimizer(&config), model.clone(), &steps);
+            close(&values(&ours), &values(&burns));
+            assert_ne!(values(&ours), values(&model), "the weights moved");
+        }
+    }
+
+    #[test]
+    fn fused_adam_resumes_from_burns_adam_record() {
+        let device = crate::device::DeviceChoice::Flex.device().autodiff();
+        let model = LinearConfig::new(3, 4).init(&device);
+        let config = AdamConfig::new();
+        let mut burns = config.init();
+        let model = train(&mut burns, model, &[1.0, -0.5]);
+        let bytes = burns.into_bytes().unwrap();
+        let expected = train(&mut burns, model.clone(), &[0.2]);
+        let mut resumed = adam_optimizer(&config).from_bytes(bytes).unwrap();
+        let actual = train(&mut resumed, model, &[0.2]);
+        close(&values(&actual), &values(&expected));
+    }
+
+    #[test]
+    fn amsgrad_and_weight_decay_stay_with_burns_adam() {
+        assert!(FusedAdam::from_config(&AdamConfig::new()).is_some());
+        assert!(FusedAdam::from_config(&AdamConfig::new().with_amsgrad(true)).is_none());
+        let decay = burn::optim::decay::WeightDecayConfig::new(1e-2);
+        assert!(
+            FusedAdam::from_config(&AdamConfig::new().with_weight_decay(Some(decay))).is_none()
+        );
+    }
+}
