@@ -17,6 +17,7 @@ pub mod graph;
 pub mod model;
 pub mod parallel;
 pub mod progress;
+pub mod rl;
 pub mod sdf;
 pub mod train;
 

@@ -1,0 +1,4 @@
+//! The paper's robot experiment (Table 2): a Panda-like arm opening a latched door on rapier3d.
+
+pub mod door_env;
+pub mod panda;
