@@ -2,3 +2,5 @@
 
 pub mod door_env;
 pub mod panda;
+pub mod replay;
+pub mod sac;

@@ -1,0 +1,388 @@
+//! Soft Actor-Critic (Haarnoja et al., 2018, with automatic entropy tuning) as Burn modules: twin Q networks
+//! with Polyak-averaged targets, a tanh-Gaussian policy, and a learned temperature α.
+
+use burn::module::{ModuleMapper, ModuleVisitor, Param};
+use burn::nn::{Linear, LinearConfig};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use burn::tensor::activation::{relu, softplus, tanh};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+use super::replay::Batch;
+use crate::train::adam::adam_optimizer;
+
+#[derive(Config, Debug)]
+pub struct SacConfig {
+    /// Width of both hidden layers of every network.
+    #[config(default = 256)]
+    pub hidden: usize,
+    #[config(default = 7.5e-4)]
+    pub learning_rate: f64,
+    #[config(default = 0.99)]
+    pub gamma: f64,
+    /// Polyak factor of the target critics.
+    #[config(default = 0.005)]
+    pub tau: f64,
+    #[config(default = 256)]
+    pub batch_size: usize,
+    #[config(default = 1_000_000)]
+    pub buffer_capacity: usize,
+    #[config(default = 1.0)]
+    pub initial_alpha: f64,
+    /// The entropy α is tuned towards; −(action dimension) when absent, as the SAC paper sets it.
+    pub target_entropy: Option<f64>,
+    /// Uniformly random actions before the policy acts, to fill the buffer.
+    #[config(default = 1000)]
+    pub warmup_steps: usize,
+    #[config(default = 1)]
+    pub updates_per_step: usize,
+}
+
+/// log σ is kept in this range, as in the reference implementations.
+const LOG_STD_MIN: f64 = -20.0;
+const LOG_STD_MAX: f64 = 2.0;
+
+#[derive(Module, Debug)]
+pub struct Mlp {
+    layers: Vec<Linear>,
+}
+
+impl Mlp {
+    /// Two hidden layers of `hidden` with ReLU, then a linear output.
+    pub fn new(input: usize, hidden: usize, output: usize, device: &Device) -> Self {
+        Self {
+            layers: vec![
+                LinearConfig::new(input, hidden).init(device),
+                LinearConfig::new(hidden, hidden).init(device),
+                LinearConfig::new(hidden, output).init(device),
+            ],
+        }
+    }
+
+    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        let last = self.layers.len() - 1;
+        for (k, layer) in self.layers.iter().enumerate() {
+            x = layer.forward(x);
+            if k < last {
+                x = relu(x);
+            }
+        }
+        x
+    }
+}
+
+/// The twin Q networks over [observation, action].
+#[derive(Module, Debug)]
+pub struct Critic {
+    q1: Mlp,
+    q2: Mlp,
+}
+
+impl Critic {
+    pub fn new(obs_dim: usize, action_dim: usize, hidden: usize, device: &Device) -> Self {
+        Self {
+            q1: Mlp::new(obs_dim + action_dim, hidden, 1, device),
+            q2: Mlp::new(obs_dim + action_dim, hidden, 1, device),
+        }
+    }
+
+    /// Both estimates, each [batch].
+    pub fn forward(&self, obs: Tensor<2>, action: Tensor<2>) -> (Tensor<1>, Tensor<1>) {
+        let x = Tensor::cat(vec![obs, action], 1);
+        let [batch, _] = x.dims();
+        (
+            self.q1.forward(x.clone()).reshape([batch]),
+            self.q2.forward(x).reshape([batch]),
+        )
+    }
+}
+
+/// The policy: a Gaussian over pre-squash actions, squashed by tanh into [−1, 1].
+#[derive(Module, Debug)]
+pub struct Actor {
+    net: Mlp,
+    action_dim: usize,
+}
+
+impl Actor {
+    pub fn new(obs_dim: usize, action_dim: usize, hidden: usize, device: &Device) -> Self {
+        Self {
+            net: Mlp::new(obs_dim, hidden, 2 * action_dim, device),
+            action_dim,
+        }
+    }
+
+    /// Mean and log σ, each [batch, action_dim].
+    pub fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let out = self.net.forward(obs);
+        let mean = out.clone().narrow(1, 0, self.action_dim);
+        let log_std = out
+            .narrow(1, self.action_dim, self.action_dim)
+            .clamp(LOG_STD_MIN, LOG_STD_MAX);
+        (mean, log_std)
+    }
+
+    /// A reparameterised sample a = tanh(μ + σ·ε) with `noise` ε ~ N(0, 1), and log π(a|s) [batch].
+    pub fn sample(&self, obs: Tensor<2>, noise: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
+        let (mean, log_std) = self.forward(obs);
+        let [batch, dims] = mean.dims();
+        let u = mean + log_std.clone().exp() * noise.clone();
+        // log N(u; μ, σ) − log(1 − tanh²u), the second term written as 2(log 2 − u − softplus(−2u)) for stability.
+        let gaussian = (noise.powi_scalar(2) * -0.5 - log_std)
+            .sum_dim(1)
+            .reshape([batch])
+            .sub_scalar(0.5 * (2.0 * std::f64::consts::PI).ln() * dims as f64);
+        let squash = (u.clone().neg().add_scalar(std::f64::consts::LN_2)
+            - softplus(u.clone() * -2.0, 1.0))
+            * 2.0;
+        let log_prob = gaussian - squash.sum_dim(1).reshape([batch]);
+        (tanh(u), log_prob)
+    }
+
+    /// The deterministic action tanh(μ), for evaluation.
+    pub fn mean_action(&self, obs: Tensor<2>) -> Tensor<2> {
+        tanh(self.forward(obs).0)
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct Temperature {
+    log_alpha: Param<Tensor<1>>,
+}
+
+impl Temperature {
+    pub fn new(alpha: f64, device: &Device) -> Self {
+        Self {
+            log_alpha: Param::from_tensor(Tensor::from_floats(
+                [alpha.max(1e-8).ln() as f32],
+                device,
+            )),
+        }
+    }
+
+    pub fn log_alpha(&self) -> Tensor<1> {
+        self.log_alpha.val()
+    }
+}
+
+/// What one update measured.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
+pub struct UpdateStats {
+    pub critic_loss: f64,
+    pub actor_loss: f64,
+    pub alpha: f64,
+    /// −mean log π over the batch.
+    pub entropy: f64,
+}
+
+/// The agent: networks, targets, temperature and their optimisers.
+pub struct Sac {
+    pub config: SacConfig,
+    /// The autodiff device the networks train on, and its plain form for targets and acting.
+    device: Device,
+    plain: Device,
+    pub actor: Actor,
+    pub critic: Critic,
+    /// The target critics, on the plain device: never differentiated.
+    pub target: Critic,
+    pub temperature: Temperature,
+    actor_optim: ModuleOptimizer,
+    critic_optim: ModuleOptimizer,
+    alpha_optim: ModuleOptimizer,
+    target_entropy: f64,
+    obs_dim: usize,
+    action_dim: usize,
+    rng: StdRng,
+}
+
+/// target ← τ·source + (1 − τ)·target, parameter by parameter in module order.
+struct Polyak {
+    sources: std::vec::IntoIter<Tensor<1>>,
+    tau: f64,
+}
+
+struct Collect(Vec<Tensor<1>>);
+
+impl ModuleVisitor for Collect {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let t = param.val();
+        let n = t.shape().num_elements();
+        self.0.push(t.reshape([n]));
+    }
+}
+
+impl ModuleMapper for Polyak {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let Some(source) = self.sources.next() else {
+            return param;
+        };
+        let tau = self.tau;
+        param.map(|t| {
+            let shape = t.shape();
+            let source = source.to_device(&t.device()).reshape(shape);
+            (source * tau + t * (1.0 - tau)).detach()
+        })
+    }
+}
+
+impl Sac {
+    /// Fresh networks on `device` (a plain device; training uses its autodiff form), seeded by `seed`.
+    pub fn new(
+        config: SacConfig,
+        obs_dim: usize,
+        action_dim: usize,
+        device: &Device,
+        seed: u64,
+    ) -> Self {
+        let train = device.clone().autodiff();
+        let actor = Actor::new(obs_dim, action_dim, config.hidden, &train);
+        let critic = Critic::new(obs_dim, action_dim, config.hidden, &train);
+        let target = critic.valid();
+        let optimizer = AdamConfig::new();
+        Self {
+            target_entropy: config.target_entropy.unwrap_or(-(action_dim as f64)),
+            temperature: Temperature::new(config.initial_alpha, &train),
+            actor,
+            critic,
+            target,
+            actor_optim: adam_optimizer(&optimizer),
+            critic_optim: adam_optimizer(&optimizer),
+            alpha_optim: adam_optimizer(&optimizer),
+            config,
+            device: train,
+            plain: device.clone(),
+            obs_dim,
+            action_dim,
+            rng: StdRng::seed_from_u64(seed),
+        }
+    }
+
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
+    }
+
+    pub fn alpha(&self) -> f64 {
+        self.temperature.log_alpha().into_scalar::<f64>().exp()
+    }
+
+    /// Standard normal noise from the agent's own generator, so runs repeat per seed.
+    fn noise(&mut self, batch: usize, device: &Device) -> Tensor<2> {
+        let n = batch * self.action_dim;
+        let mut values = Vec::with_capacity(n + 1);
+        while values.len() < n {
+            // Box–Muller.
+            let u1: f64 = self.rng.random_range(f64::EPSILON..1.0);
+            let u2: f64 = self.rng.random();
+            let r = (-2.0 * u1.ln()).sqrt();
+            let theta = 2.0 * std::f64::consts::PI * u2;
+            values.push((r * theta.cos()) as f32);
+            values.push((r * theta.sin()) as f32);
+        }
+        values.truncate(n);
+        Tensor::from_data(TensorData::new(values, [batch, self.action_dim]), device)
+    }
+
+    /// A uniformly random action, for warm-up.
+    pub fn random_action(&mut self) -> Vec<f32> {
+        (0..self.action_dim)
+            .map(|_| self.rng.random_range(-1.0f32..=1.0))
+            .collect()
+    }
+
+    /// The policy's action for one observation: sampled in training, tanh(μ) when `deterministic`.
+    pub fn act(&mut self, obs: &[f32], deterministic: bool) -> Vec<f32> {
+        let device = self.plain.clone();
+        let actor = self.actor.valid();
+        let obs = Tensor::<2>::from_data(TensorData::new(obs.to_vec(), [1, self.obs_dim]), &device);
+        let action = if deterministic {
+            actor.mean_action(obs)
+        } else {
+            let noise = self.noise(1, &device);
+            actor.sample(obs, noise).0
+        };
+        action
+            .into_data()
+            .try_to_vec_as()
+            .unwrap_or_else(|_| vec![0.0; self.action_dim])
+    }
+
+    /// One gradient step of the critics, the actor and α on `batch`, then the targets' Polyak step.
+    pub fn update(&mut self, batch: &Batch) -> UpdateStats {
+        let device = self.device.clone();
+        let plain = self.plain.clone();
+        let n = batch.len;
+        let tensor = |values: &[f32], cols: usize, device: &Device| {
+            Tensor::<2>::from_data(TensorData::new(values.to_vec(), [n, cols]), device)
+        };
+        let obs = tensor(&batch.obs, self.obs_dim, &device);
+        let action = tensor(&batch.action, self.action_dim, &device);
+        let alpha = self.alpha();
+
+        // The soft Bellman target, from the target critics and a fresh action at s'.
+        let target_q = {
+            let next_obs = tensor(&batch.next_obs, self.obs_dim, &plain);
+            let noise = self.noise(n, &plain);
+            let (next_action, next_log_prob) = self.actor.valid().sample(next_obs.clone(), noise);
+            let (q1, q2) = self.target.forward(next_obs, next_action);
+            let soft = q1.min_pair(q2) - next_log_prob * alpha;
+            let reward = Tensor::<1>::from_data(TensorData::new(batch.reward.clone(), [n]), &plain);
+            let live = Tensor::<1>::from_data(
+                TensorData::new(batch.terminal.iter().map(|&t| 1.0 - t).collect(), [n]),
+                &plain,
+            );
+            (reward + live * soft * self.config.gamma)
+                .to_device(&device)
+                .detach()
+        };
+        let (q1, q2) = self.critic.forward(obs.clone(), action);
+        let critic_loss =
+            (q1 - target_q.clone()).powi_scalar(2).mean() + (q2 - target_q).powi_scalar(2).mean();
+        let critic_value = critic_loss.clone().into_scalar::<f64>();
+        let grads = GradientsParams::from_grads(critic_loss.backward(), &self.critic);
+        self.critic = self
+            .critic_optim
+            .step(self.config.learning_rate, self.critic.clone(), grads);
+
+        // The policy: minimise α log π − min Q at its own reparameterised actions.
+        let noise = self.noise(n, &device);
+        let (new_action, log_prob) = self.actor.sample(obs.clone(), noise);
+        let (q1, q2) = self.critic.forward(obs, new_action);
+        let actor_loss = (log_prob.clone() * alpha - q1.min_pair(q2)).mean();
+        let actor_value = actor_loss.clone().into_scalar::<f64>();
+        let grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
+        self.actor = self
+            .actor_optim
+            .step(self.config.learning_rate, self.actor.clone(), grads);
+
+        // α: −log α · (log π + target entropy), with log π held fixed.
+        let log_prob = log_prob.detach();
+        let entropy = -log_prob.clone().mean().into_scalar::<f64>();
+        let alpha_loss = (self.temperature.log_alpha()
+            * (log_prob.add_scalar(self.target_entropy)).mean().neg())
+        .sum();
+        let grads = GradientsParams::from_grads(alpha_loss.backward(), &self.temperature);
+        self.temperature =
+            self.alpha_optim
+                .step(self.config.learning_rate, self.temperature.clone(), grads);
+
+        let mut collect = Collect(Vec::new());
+        self.critic.valid().visit(&mut collect);
+        let mut polyak = Polyak {
+            sources: collect.0.into_iter(),
+            tau: self.config.tau,
+        };
+        self.target = self.target.clone().map(&mut polyak);
+
+        UpdateStats {
+            critic_loss: critic_value,
+            actor_loss: actor_value,
+            alpha: self.alpha(),
+            entropy,
+        }
+    }
+}

@@ -1,0 +1,149 @@
+//! SAC learns a tiny continuous-control task, and its parts behave: the replay ring, the squashed policy.
+
+use artigraph::device::DeviceChoice;
+use artigraph::rl::replay::{ReplayBuffer, Transition};
+use artigraph::rl::sac::{Sac, SacConfig};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+
+/// A point on a line must reach 0: x' = x + 0.25·a, reward −|x'|, 10 steps from x₀ in [−1, 1].
+struct Reach {
+    x: f32,
+}
+
+impl Reach {
+    fn step(&mut self, a: f32) -> f32 {
+        self.x = (self.x + 0.25 * a.clamp(-1.0, 1.0)).clamp(-1.5, 1.5);
+        -self.x.abs()
+    }
+}
+
+/// Mean |x| after 10 steps of `policy`, over starts spread across [−1, 1].
+fn final_distance(mut policy: impl FnMut(f32) -> f32) -> f32 {
+    let starts: Vec<f32> = (0..9).map(|k| -1.0 + 0.25 * k as f32).collect();
+    let mut total = 0.0;
+    for &x0 in &starts {
+        let mut env = Reach { x: x0 };
+        for _ in 0..10 {
+            let a = policy(env.x);
+            env.step(a);
+        }
+        total += env.x.abs();
+    }
+    total / starts.len() as f32
+}
+
+#[test]
+fn sac_learns_to_reach_a_1d_target() {
+    let config = SacConfig::new()
+        .with_hidden(64)
+        .with_batch_size(64)
+        .with_learning_rate(3e-3)
+        .with_gamma(0.9)
+        .with_warmup_steps(200);
+    let device = DeviceChoice::Flex.device();
+    let mut agent = Sac::new(config, 1, 1, &device, 7);
+    let mut buffer = ReplayBuffer::new(10_000, 1, 1);
+    let mut rng = StdRng::seed_from_u64(3);
+    let untrained = final_distance(|x| agent.act(&[x], true)[0]);
+    let mut env = Reach { x: 0.8 };
+    let mut starts = [0.8f32, -0.6, 0.3, -0.9, 0.5, -0.2, 1.0, -1.0]
+        .into_iter()
+        .cycle();
+    let mut stats = Vec::new();
+    for step in 0..1500 {
+        if step % 10 == 0 {
+            env = Reach {
+                x: starts.next().unwrap(),
+            };
+        }
+        let obs = vec![env.x];
+        let action = if step < 200 {
+            agent.random_action()
+        } else {
+            agent.act(&obs, false)
+        };
+        let reward = env.step(action[0]);
+        buffer
+            .push(&Transition {
+                obs,
+                action,
+                reward,
+                next_obs: vec![env.x],
+                terminal: false,
+            })
+            .unwrap();
+        if step >= 200 {
+            let batch = buffer.sample(64, &mut rng).unwrap();
+            stats.push(agent.update(&batch));
+        }
+    }
+    let trained = final_distance(|x| agent.act(&[x], true)[0]);
+    eprintln!("mean final distance: {untrained} untrained, {trained} trained");
+    assert!(
+        stats
+            .iter()
+            .all(|s| s.critic_loss.is_finite() && s.alpha > 0.0)
+    );
+    assert!(
+        trained < 0.1 && trained < untrained / 3.0,
+        "mean final distance {trained} after training, {untrained} before"
+    );
+}
+
+#[test]
+fn the_replay_ring_overwrites_the_oldest_and_refuses_bad_shapes() {
+    let mut buffer = ReplayBuffer::new(3, 2, 1);
+    let t = |r: f32| Transition {
+        obs: vec![r, r],
+        action: vec![r],
+        reward: r,
+        next_obs: vec![r, r],
+        terminal: r > 3.5,
+    };
+    for r in 1..=4 {
+        buffer.push(&t(r as f32)).unwrap();
+    }
+    assert_eq!(buffer.len(), 3);
+    let mut rng = StdRng::seed_from_u64(0);
+    let batch = buffer.sample(200, &mut rng).unwrap();
+    let mut seen: Vec<f32> = batch.reward.clone();
+    seen.sort_by(f32::total_cmp);
+    seen.dedup();
+    assert_eq!(
+        seen,
+        [2.0, 3.0, 4.0],
+        "the first transition was overwritten"
+    );
+    for (k, &r) in batch.reward.iter().enumerate() {
+        assert_eq!(batch.obs[2 * k], r);
+        assert_eq!(batch.terminal[k], if r > 3.5 { 1.0 } else { 0.0 });
+    }
+    let bad = Transition {
+        obs: vec![0.0],
+        ..t(1.0)
+    };
+    assert!(buffer.push(&bad).is_err());
+    assert!(ReplayBuffer::new(4, 2, 1).sample(1, &mut rng).is_none());
+}
+
+#[test]
+fn policy_actions_stay_in_the_action_box() {
+    let device = DeviceChoice::Ndarray.device();
+    let mut agent = Sac::new(SacConfig::new().with_hidden(16), 3, 2, &device, 1);
+    // Large observations push the pre-squash Gaussian far out; tanh keeps every action in [−1, 1].
+    for k in 0..20 {
+        let obs = [100.0 * k as f32, -200.0, 0.5];
+        for deterministic in [false, true] {
+            let a = agent.act(&obs, deterministic);
+            assert_eq!(a.len(), 2);
+            assert!(a.iter().all(|v| (-1.0..=1.0).contains(v)), "{a:?}");
+        }
+    }
+    assert!(
+        agent
+            .random_action()
+            .iter()
+            .all(|v| (-1.0..=1.0).contains(v))
+    );
+}
