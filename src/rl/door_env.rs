@@ -116,9 +116,9 @@ const LINK_DENSITY: f32 = 2000.0;
 pub struct Step {
     pub observation: Vec<f32>,
     pub reward: f64,
-    /// The hinge passed the success angle.
+    /// The hinge is past the success angle now.
     pub success: bool,
-    /// Horizon reached (or success: the episode ends there).
+    /// The horizon is reached. Episodes run to it, as robosuite's do, so a door held open keeps paying 1.
     pub done: bool,
 }
 
@@ -551,7 +551,7 @@ impl DoorEnv {
             observation: self.observation(),
             reward: reward(q_handle, q_hinge, self.setting),
             success,
-            done: success || self.steps >= self.config.horizon,
+            done: self.steps >= self.config.horizon,
         }
     }
 

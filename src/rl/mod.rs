@@ -3,4 +3,5 @@
 pub mod door_env;
 pub mod panda;
 pub mod replay;
+pub mod run;
 pub mod sac;

@@ -124,4 +124,74 @@ impl ReplayBuffer {
         }
         Some(batch)
     }
+
+    /// The buffer as little-endian bytes: a header of five u64 (capacity, observation and action sizes, length,
+    /// next slot), then the arrays.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        for v in [
+            self.capacity,
+            self.obs_dim,
+            self.action_dim,
+            self.len(),
+            self.next,
+        ] {
+            out.extend((v as u64).to_le_bytes());
+        }
+        for array in [
+            &self.obs,
+            &self.action,
+            &self.reward,
+            &self.next_obs,
+            &self.terminal,
+        ] {
+            for v in array.iter() {
+                out.extend(v.to_le_bytes());
+            }
+        }
+        out
+    }
+
+    /// Reads [`to_bytes`](Self::to_bytes)' format; a truncated or inconsistent file is an error.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
+        let word = |k: usize| -> Result<usize, String> {
+            let b = bytes.get(8 * k..8 * k + 8).ok_or("truncated header")?;
+            Ok(u64::from_le_bytes(b.try_into().map_err(|_| "truncated header")?) as usize)
+        };
+        let (capacity, obs_dim, action_dim, len, next) =
+            (word(0)?, word(1)?, word(2)?, word(3)?, word(4)?);
+        if len > capacity || next >= capacity.max(1) {
+            return Err(format!(
+                "length {len} and next slot {next} do not fit a capacity of {capacity}"
+            ));
+        }
+        let sizes = [len * obs_dim, len * action_dim, len, len * obs_dim, len];
+        let expected = 40 + 4 * sizes.iter().sum::<usize>();
+        if bytes.len() != expected {
+            return Err(format!(
+                "{} bytes where the header implies {expected}",
+                bytes.len()
+            ));
+        }
+        let mut at = 40;
+        let mut take = |n: usize| -> Vec<f32> {
+            let v = bytes[at..at + 4 * n]
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            at += 4 * n;
+            v
+        };
+        Ok(Self {
+            capacity,
+            obs_dim,
+            action_dim,
+            obs: take(sizes[0]),
+            action: take(sizes[1]),
+            reward: take(sizes[2]),
+            next_obs: take(sizes[3]),
+            terminal: take(sizes[4]),
+            next,
+        })
+    }
 }

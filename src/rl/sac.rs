@@ -10,7 +10,10 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 use super::replay::Batch;
+use crate::atomic::{load_module_checked, save_module_atomic};
+use crate::error::Error;
 use crate::train::adam::adam_optimizer;
+use std::path::Path;
 
 #[derive(Config, Debug)]
 pub struct SacConfig {
@@ -24,7 +27,8 @@ pub struct SacConfig {
     /// Polyak factor of the target critics.
     #[config(default = 0.005)]
     pub tau: f64,
-    #[config(default = 256)]
+    /// Minibatch size; 128 halves an update's cost against rlkit's 256 (the issue leaves it open).
+    #[config(default = 128)]
     pub batch_size: usize,
     #[config(default = 1_000_000)]
     pub buffer_capacity: usize,
@@ -384,5 +388,61 @@ impl Sac {
             alpha: self.alpha(),
             entropy,
         }
+    }
+
+    /// Writes the networks, the temperature and the three optimisers' states into `dir`, each file atomically.
+    pub fn save(&self, dir: &Path) -> crate::Result<()> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        save_module_atomic(self.actor.clone(), &dir.join("actor.bpk"))?;
+        save_module_atomic(self.critic.clone(), &dir.join("critic.bpk"))?;
+        save_module_atomic(self.target.clone(), &dir.join("target.bpk"))?;
+        save_module_atomic(self.temperature.clone(), &dir.join("temperature.bpk"))?;
+        for (optim, name) in [
+            (&self.actor_optim, "actor_optim.bpk"),
+            (&self.critic_optim, "critic_optim.bpk"),
+            (&self.alpha_optim, "alpha_optim.bpk"),
+        ] {
+            let path = dir.join(name);
+            let tmp = dir.join(format!(".{name}.tmp"));
+            optim.save(&tmp).map_err(|e| Error::Invalid {
+                path: tmp.clone(),
+                problem: format!("cannot write the optimiser state: {e}"),
+            })?;
+            std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
+        }
+        Ok(())
+    }
+
+    /// An agent of these sizes with the state [`save`](Self::save) wrote; a file from other sizes is an error
+    /// that names it.
+    pub fn load(
+        config: SacConfig,
+        obs_dim: usize,
+        action_dim: usize,
+        device: &Device,
+        seed: u64,
+        dir: &Path,
+    ) -> crate::Result<Self> {
+        let mut sac = Self::new(config, obs_dim, action_dim, device, seed);
+        sac.actor = load_module_checked(sac.actor, &dir.join("actor.bpk"), "SAC actor")?;
+        sac.critic = load_module_checked(sac.critic, &dir.join("critic.bpk"), "SAC critics")?;
+        sac.target =
+            load_module_checked(sac.target, &dir.join("target.bpk"), "SAC target critics")?;
+        sac.temperature = load_module_checked(
+            sac.temperature,
+            &dir.join("temperature.bpk"),
+            "SAC temperature",
+        )?;
+        let load = |optim: ModuleOptimizer, name: &str| {
+            let path = dir.join(name);
+            optim.load(&path).map_err(|e| Error::Invalid {
+                path: path.clone(),
+                problem: format!("cannot load the optimiser state: {e}"),
+            })
+        };
+        sac.actor_optim = load(sac.actor_optim, "actor_optim.bpk")?;
+        sac.critic_optim = load(sac.critic_optim, "critic_optim.bpk")?;
+        sac.alpha_optim = load(sac.alpha_optim, "alpha_optim.bpk")?;
+        Ok(sac)
     }
 }

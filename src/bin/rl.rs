@@ -1,0 +1,122 @@
+//! `rl`: the paper's Table 2. `rl train` trains SAC on the latched door in one setting and seed, `rl eval` prints
+//! a run's success rate over randomised doors, and `rl experiment` runs both settings over 3 seeds and prints the
+//! table with the budget it used. Runs resume from their last checkpoint.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use artigraph::atomic::write_atomic;
+use artigraph::device::{DeviceChoice, on_pool};
+use artigraph::rl::door_env::Setting;
+use artigraph::rl::run::{RlConfig, evaluate, experiment, table2_markdown, train};
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(
+    about = "Soft Actor-Critic on the latched door, with and without articulation information"
+)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+    #[arg(long, value_enum, default_value = "flex", global = true)]
+    device: DeviceChoice,
+    /// No progress bars.
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Train one run (or resume it) in --out.
+    Train {
+        #[arg(long, value_enum, default_value = "with-arti")]
+        setting: Setting,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value_t = 200)]
+        episodes: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The success rate of a trained run over randomised doors.
+    Eval {
+        #[arg(long)]
+        run: PathBuf,
+        #[arg(long, default_value_t = 100)]
+        trials: usize,
+    },
+    /// Both settings over --seeds, then Table 2 (to stdout and OUT/table2.md, rows in OUT/table2.json).
+    Experiment {
+        #[arg(long, default_value_t = 200)]
+        episodes: usize,
+        #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
+        seeds: Vec<u64>,
+        #[arg(long, default_value_t = 100)]
+        trials: usize,
+        #[arg(long, default_value = "checkpoints/rl")]
+        out: PathBuf,
+    },
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let device = args.device.device();
+    let quiet = args.quiet;
+    on_pool(None, || -> Result<()> {
+        match args.command {
+            Command::Train {
+                setting,
+                seed,
+                episodes,
+                out,
+            } => {
+                let config = RlConfig::new()
+                    .with_setting(setting)
+                    .with_seed(seed)
+                    .with_episodes(episodes);
+                let progress = train(&out, &config, &device, quiet)?;
+                let successes = progress.episodes.iter().filter(|e| e.success).count();
+                println!(
+                    "{} episodes, {} env steps, {} updates; {successes} training episodes opened the door; curve in {}",
+                    progress.episodes.len(),
+                    progress.env_steps,
+                    progress.updates,
+                    out.join("curve.csv").display()
+                );
+            }
+            Command::Eval { run, trials } => {
+                let result = evaluate(&run, trials, &device, quiet)?;
+                println!(
+                    "success rate {:.1}% ({} of {} randomised doors)",
+                    100.0 * result.rate(),
+                    result.successes,
+                    result.trials
+                );
+            }
+            Command::Experiment {
+                episodes,
+                seeds,
+                trials,
+                out,
+            } => {
+                let start = Instant::now();
+                let base = RlConfig::new().with_episodes(episodes);
+                let rows = experiment(&out, &base, &seeds, trials, &device, quiet)?;
+                let mut table = table2_markdown(&rows, trials);
+                table.push_str(&format!(
+                    "\nBudget: {episodes} episodes of {} steps per run; wall time {:.1} min.\n",
+                    base.env.horizon,
+                    start.elapsed().as_secs_f64() / 60.0
+                ));
+                print!("{table}");
+                write_atomic(&out.join("table2.md"), table.as_bytes())?;
+                write_atomic(
+                    &out.join("table2.json"),
+                    serde_json::to_string_pretty(&rows)?.as_bytes(),
+                )?;
+            }
+        }
+        Ok(())
+    })
+}

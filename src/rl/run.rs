@@ -1,0 +1,362 @@
+//! One SAC run on the door per folder: its `config.json`, checkpoints, replay buffer, `progress.json` and the
+//! reward curve `curve.csv`; resumed from its last checkpoint after a kill. Evaluation and the Table 2 experiment.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::prelude::*;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+
+use super::door_env::{DoorConfig, DoorEnv, Setting, observation_dim};
+use super::replay::{ReplayBuffer, Transition};
+use super::sac::{Sac, SacConfig};
+use crate::atomic::write_atomic;
+use crate::error::Error;
+
+/// Action size: TCP dx, dy, dz and the gripper.
+pub const ACTION_DIM: usize = 4;
+/// Evaluation doors are drawn from seeds far from any training episode's.
+const EVAL_SEED_BASE: u64 = 1 << 40;
+
+#[derive(Config, Debug)]
+pub struct RlConfig {
+    #[config(default = "Setting::WithArti")]
+    pub setting: Setting,
+    #[config(default = 0)]
+    pub seed: u64,
+    #[config(default = 200)]
+    pub episodes: usize,
+    #[config(default = "SacConfig::new()")]
+    pub sac: SacConfig,
+    #[config(default = "DoorConfig::default()")]
+    pub env: DoorConfig,
+    /// Episodes between checkpoints.
+    #[config(default = 10)]
+    pub checkpoint_every: usize,
+}
+
+/// One training episode's outcome.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeRecord {
+    pub reward: f64,
+    /// The hinge passed the success angle at some step.
+    pub success: bool,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Progress {
+    pub episodes: Vec<EpisodeRecord>,
+    pub env_steps: usize,
+    pub updates: usize,
+}
+
+fn json_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Json {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> crate::Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| json_error(path, e))
+}
+
+fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> crate::Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| json_error(path, e))?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// The reward curve: episode, its reward, success, and the mean reward of the last 10 episodes.
+pub fn curve_csv(progress: &Progress) -> String {
+    let mut out = String::from("episode,reward,success,mean_reward_10\n");
+    for (k, e) in progress.episodes.iter().enumerate() {
+        let window = &progress.episodes[k.saturating_sub(9)..=k];
+        let mean = window.iter().map(|e| e.reward).sum::<f64>() / window.len() as f64;
+        out.push_str(&format!(
+            "{},{:.4},{},{:.4}\n",
+            k + 1,
+            e.reward,
+            e.success as u8,
+            mean
+        ));
+    }
+    out
+}
+
+/// Writes the agent, buffer and progress: the agent first, `progress.json` last, so a kill between them resumes
+/// from the previous checkpoint's episode count with newer weights, never from a half-written file.
+fn checkpoint(
+    dir: &Path,
+    agent: &Sac,
+    buffer: &ReplayBuffer,
+    progress: &Progress,
+) -> crate::Result<()> {
+    let agent_dir = dir.join("agent");
+    agent.save(&agent_dir)?;
+    write_atomic(&dir.join("buffer.bin"), &buffer.to_bytes())?;
+    write_atomic(&dir.join("curve.csv"), curve_csv(progress).as_bytes())?;
+    write_json(&dir.join("progress.json"), progress)
+}
+
+/// Trains (or resumes) the run in `dir` up to `config.episodes`. A folder holding another config is an error.
+pub fn train(
+    dir: &Path,
+    config: &RlConfig,
+    device: &Device,
+    quiet: bool,
+) -> crate::Result<Progress> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let config_path = dir.join("config.json");
+    let obs_dim = observation_dim(config.setting);
+    let (mut agent, mut buffer, mut progress) = if dir.join("progress.json").exists() {
+        let saved: RlConfig = read_json(&config_path)?;
+        if saved.setting != config.setting
+            || saved.seed != config.seed
+            || serde_json::to_value(&saved.sac).ok() != serde_json::to_value(&config.sac).ok()
+            || saved.env != config.env
+        {
+            return Err(Error::Invalid {
+                path: config_path,
+                problem: "this run was started with another config; use a new --out folder".into(),
+            });
+        }
+        let progress: Progress = read_json(&dir.join("progress.json"))?;
+        let resumed = progress.episodes.len() as u64;
+        let agent = Sac::load(
+            config.sac.clone(),
+            obs_dim,
+            ACTION_DIM,
+            device,
+            config.seed.wrapping_mul(1_000_003).wrapping_add(resumed),
+            &dir.join("agent"),
+        )?;
+        let bytes = std::fs::read(dir.join("buffer.bin"))
+            .map_err(|e| Error::io(dir.join("buffer.bin"), e))?;
+        let buffer = ReplayBuffer::from_bytes(&bytes).map_err(|problem| Error::Invalid {
+            path: dir.join("buffer.bin"),
+            problem,
+        })?;
+        (agent, buffer, progress)
+    } else {
+        write_json(&config_path, config)?;
+        (
+            Sac::new(config.sac.clone(), obs_dim, ACTION_DIM, device, config.seed),
+            ReplayBuffer::new(config.sac.buffer_capacity, obs_dim, ACTION_DIM),
+            Progress::default(),
+        )
+    };
+    let bar = crate::progress::bar(config.episodes as u64, "episodes");
+    if quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_position(progress.episodes.len() as u64);
+    let mut rng =
+        StdRng::seed_from_u64(config.seed ^ 0x5eed_u64.wrapping_add(progress.updates as u64));
+    while progress.episodes.len() < config.episodes {
+        let episode = progress.episodes.len() as u64;
+        let start = Instant::now();
+        let mut env = DoorEnv::new(
+            config.env.clone(),
+            config.setting,
+            config.seed.wrapping_mul(1_000_003).wrapping_add(episode),
+        );
+        let mut obs = env.observation();
+        let (mut total, mut success) = (0.0, false);
+        loop {
+            let action = if progress.env_steps < config.sac.warmup_steps {
+                agent.random_action()
+            } else {
+                agent.act(&obs, false)
+            };
+            let a = [action[0], action[1], action[2], action[3]];
+            let step = env.step(&a);
+            total += step.reward;
+            success |= step.success;
+            buffer
+                .push(&Transition {
+                    obs: std::mem::take(&mut obs),
+                    action,
+                    reward: step.reward as f32,
+                    next_obs: step.observation.clone(),
+                    terminal: false,
+                })
+                .map_err(|problem| Error::Invalid {
+                    path: dir.to_path_buf(),
+                    problem,
+                })?;
+            obs = step.observation;
+            progress.env_steps += 1;
+            if progress.env_steps >= config.sac.warmup_steps {
+                for _ in 0..config.sac.updates_per_step {
+                    if let Some(batch) = buffer.sample(config.sac.batch_size, &mut rng) {
+                        agent.update(&batch);
+                        progress.updates += 1;
+                    }
+                }
+            }
+            if step.done {
+                break;
+            }
+        }
+        progress.episodes.push(EpisodeRecord {
+            reward: total,
+            success,
+            seconds: start.elapsed().as_secs_f64(),
+        });
+        let recent = &progress.episodes[progress.episodes.len().saturating_sub(10)..];
+        let mean = recent.iter().map(|e| e.reward).sum::<f64>() / recent.len() as f64;
+        bar.set_message(format!("mean R {mean:.1}"));
+        bar.inc(1);
+        if progress.episodes.len() % config.checkpoint_every.max(1) == 0
+            || progress.episodes.len() == config.episodes
+        {
+            checkpoint(dir, &agent, &buffer, &progress)?;
+        }
+    }
+    bar.finish_and_clear();
+    Ok(progress)
+}
+
+/// Success rate over `trials` randomised doors, with the policy's deterministic action.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EvalResult {
+    pub trials: usize,
+    pub successes: usize,
+}
+
+impl EvalResult {
+    pub fn rate(&self) -> f64 {
+        self.successes as f64 / self.trials.max(1) as f64
+    }
+}
+
+pub fn evaluate(
+    dir: &Path,
+    trials: usize,
+    device: &Device,
+    quiet: bool,
+) -> crate::Result<EvalResult> {
+    let config: RlConfig = read_json(&dir.join("config.json"))?;
+    let mut agent = Sac::load(
+        config.sac.clone(),
+        observation_dim(config.setting),
+        ACTION_DIM,
+        device,
+        0,
+        &dir.join("agent"),
+    )?;
+    let bar = crate::progress::bar(trials as u64, "trials");
+    if quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut successes = 0;
+    for k in 0..trials {
+        let mut env = DoorEnv::new(
+            config.env.clone(),
+            config.setting,
+            EVAL_SEED_BASE + k as u64,
+        );
+        let mut obs = env.observation();
+        loop {
+            let a = agent.act(&obs, true);
+            let step = env.step(&[a[0], a[1], a[2], a[3]]);
+            if step.success {
+                successes += 1;
+                break;
+            }
+            if step.done {
+                break;
+            }
+            obs = step.observation;
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(EvalResult { trials, successes })
+}
+
+/// One row of Table 2.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Table2Row {
+    pub setting: Setting,
+    pub seed: u64,
+    pub episodes: usize,
+    pub env_steps: usize,
+    pub success_rate: f64,
+    pub train_seconds: f64,
+}
+
+/// Both settings over `seeds`, each trained to `base.episodes` in `out/<setting>-seed<S>` (resuming what is
+/// there) and evaluated over `trials` doors.
+pub fn experiment(
+    out: &Path,
+    base: &RlConfig,
+    seeds: &[u64],
+    trials: usize,
+    device: &Device,
+    quiet: bool,
+) -> crate::Result<Vec<Table2Row>> {
+    let mut rows = Vec::new();
+    for setting in [Setting::WithoutArti, Setting::WithArti] {
+        for &seed in seeds {
+            let dir: PathBuf = out.join(format!("{}-seed{seed}", setting_name(setting)));
+            let mut config = base.clone();
+            config.setting = setting;
+            config.seed = seed;
+            let progress = train(&dir, &config, device, quiet)?;
+            let eval = evaluate(&dir, trials, device, quiet)?;
+            rows.push(Table2Row {
+                setting,
+                seed,
+                episodes: progress.episodes.len(),
+                env_steps: progress.env_steps,
+                success_rate: eval.rate(),
+                train_seconds: progress.episodes.iter().map(|e| e.seconds).sum(),
+            });
+        }
+    }
+    Ok(rows)
+}
+
+pub fn setting_name(setting: Setting) -> &'static str {
+    match setting {
+        Setting::WithoutArti => "without-arti",
+        Setting::WithArti => "with-arti",
+    }
+}
+
+/// Table 2 as Markdown: per run, then the mean over seeds per setting beside the paper's.
+pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
+    let mut out = format!(
+        "| setting | seed | episodes | env steps | train time | success ({trials} trials) |\n|---|---|---|---|---|---|\n"
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {:.1} min | {:.1}% |\n",
+            setting_name(r.setting),
+            r.seed,
+            r.episodes,
+            r.env_steps,
+            r.train_seconds / 60.0,
+            100.0 * r.success_rate
+        ));
+    }
+    out.push_str("\n| setting | ours, mean over seeds | paper |\n|---|---|---|\n");
+    for (setting, paper) in [(Setting::WithoutArti, "0%"), (Setting::WithArti, "49.4%")] {
+        let runs: Vec<&Table2Row> = rows.iter().filter(|r| r.setting == setting).collect();
+        if runs.is_empty() {
+            continue;
+        }
+        let mean = runs.iter().map(|r| r.success_rate).sum::<f64>() / runs.len() as f64;
+        out.push_str(&format!(
+            "| {} | {:.1}% ({} seeds) | {paper} |\n",
+            setting_name(setting),
+            100.0 * mean,
+            runs.len()
+        ));
+    }
+    out
+}
