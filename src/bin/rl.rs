@@ -9,7 +9,7 @@ use anyhow::Result;
 use artigraph::atomic::write_atomic;
 use artigraph::device::{DeviceChoice, on_pool};
 use artigraph::rl::door_env::Setting;
-use artigraph::rl::run::{RlConfig, evaluate, experiment, table2_markdown, train};
+use artigraph::rl::run::{RlConfig, evaluate, experiment, plot_runs, table2_markdown, train};
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
@@ -24,6 +24,10 @@ struct Args {
     /// No progress bars.
     #[arg(long, global = true)]
     quiet: bool,
+    /// Worker threads for the tensor ops; all cores by default. Two runs side by side with 1 each use two cores
+    /// better than one run with 2: these networks are too small to split well.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -57,13 +61,18 @@ enum Command {
         #[arg(long, default_value = "checkpoints/rl")]
         out: PathBuf,
     },
+    /// Plots the reward curves of every run under --out into OUT/curves.png.
+    Plot {
+        #[arg(long, default_value = "checkpoints/rl")]
+        out: PathBuf,
+    },
 }
 
 fn main() -> Result<()> {
     let args = Args::parse();
     let device = args.device.device();
     let quiet = args.quiet;
-    on_pool(None, || -> Result<()> {
+    on_pool(args.threads, || -> Result<()> {
         match args.command {
             Command::Train {
                 setting,
@@ -78,7 +87,7 @@ fn main() -> Result<()> {
                 let progress = train(&out, &config, &device, quiet)?;
                 let successes = progress.episodes.iter().filter(|e| e.success).count();
                 println!(
-                    "{} episodes, {} env steps, {} updates; {successes} training episodes opened the door; curve in {}",
+                    "{} episodes, {} env steps, {} updates; {successes} training episodes opened the door; curve in {} and curve.png",
                     progress.episodes.len(),
                     progress.env_steps,
                     progress.updates,
@@ -92,6 +101,13 @@ fn main() -> Result<()> {
                     100.0 * result.rate(),
                     result.successes,
                     result.trials
+                );
+            }
+            Command::Plot { out } => {
+                let runs = plot_runs(&out)?;
+                println!(
+                    "{runs} runs plotted in {}",
+                    out.join("curves.png").display()
                 );
             }
             Command::Experiment {
@@ -110,6 +126,7 @@ fn main() -> Result<()> {
                     start.elapsed().as_secs_f64() / 60.0
                 ));
                 print!("{table}");
+                println!("Reward curves: {}", out.join("curves.png").display());
                 write_atomic(&out.join("table2.md"), table.as_bytes())?;
                 write_atomic(
                     &out.join("table2.json"),

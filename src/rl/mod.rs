@@ -2,6 +2,7 @@
 
 pub mod door_env;
 pub mod panda;
+pub mod plot;
 pub mod replay;
 pub mod run;
 pub mod sac;

@@ -9,6 +9,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 
 use super::door_env::{DoorConfig, DoorEnv, Setting, observation_dim};
+use super::plot::{Curve, plot_curves};
 use super::replay::{ReplayBuffer, Transition};
 use super::sac::{Sac, SacConfig};
 use crate::atomic::write_atomic;
@@ -84,6 +85,17 @@ pub fn curve_csv(progress: &Progress) -> String {
         ));
     }
     out
+}
+
+/// (episode, mean reward of the last 10) for a plot.
+pub fn mean_curve(progress: &Progress) -> Vec<(f64, f64)> {
+    (0..progress.episodes.len())
+        .map(|k| {
+            let window = &progress.episodes[k.saturating_sub(9)..=k];
+            let mean = window.iter().map(|e| e.reward).sum::<f64>() / window.len() as f64;
+            ((k + 1) as f64, mean)
+        })
+        .collect()
 }
 
 /// Writes the agent, buffer and progress: the agent first, `progress.json` last, so a kill between them resumes
@@ -217,6 +229,12 @@ pub fn train(
         }
     }
     bar.finish_and_clear();
+    let curve = Curve {
+        label: format!("{} seed {}", setting_name(config.setting), config.seed),
+        group: config.setting.informed() as usize,
+        points: mean_curve(&progress),
+    };
+    plot_curves(&dir.join("curve.png"), "SAC on the latched door", &[curve])?;
     Ok(progress)
 }
 
@@ -300,6 +318,7 @@ pub fn experiment(
     quiet: bool,
 ) -> crate::Result<Vec<Table2Row>> {
     let mut rows = Vec::new();
+    let mut curves = Vec::new();
     for setting in [Setting::WithoutArti, Setting::WithArti] {
         for &seed in seeds {
             let dir: PathBuf = out.join(format!("{}-seed{seed}", setting_name(setting)));
@@ -308,6 +327,11 @@ pub fn experiment(
             config.seed = seed;
             let progress = train(&dir, &config, device, quiet)?;
             let eval = evaluate(&dir, trials, device, quiet)?;
+            curves.push(Curve {
+                label: format!("{} seed {seed}", setting_name(setting)),
+                group: setting.informed() as usize,
+                points: mean_curve(&progress),
+            });
             rows.push(Table2Row {
                 setting,
                 seed,
@@ -318,7 +342,38 @@ pub fn experiment(
             });
         }
     }
+    plot_curves(
+        &out.join("curves.png"),
+        "SAC on the latched door (Figure E.2)",
+        &curves,
+    )?;
     Ok(rows)
+}
+
+/// Plots every run under `out` (the folders holding a `progress.json`) into `out/curves.png`; returns how many.
+pub fn plot_runs(out: &Path) -> crate::Result<usize> {
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(out)
+        .map_err(|e| Error::io(out, e))?
+        .filter_map(|entry| Some(entry.ok()?.path()))
+        .filter(|dir| dir.join("progress.json").exists())
+        .collect();
+    dirs.sort();
+    let mut curves = Vec::new();
+    for dir in &dirs {
+        let config: RlConfig = read_json(&dir.join("config.json"))?;
+        let progress: Progress = read_json(&dir.join("progress.json"))?;
+        curves.push(Curve {
+            label: format!("{} seed {}", setting_name(config.setting), config.seed),
+            group: config.setting.informed() as usize,
+            points: mean_curve(&progress),
+        });
+    }
+    plot_curves(
+        &out.join("curves.png"),
+        "SAC on the latched door (Figure E.2)",
+        &curves,
+    )?;
+    Ok(curves.len())
 }
 
 pub fn setting_name(setting: Setting) -> &'static str {

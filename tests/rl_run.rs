@@ -1,0 +1,142 @@
+//! The rl runner: a run resumes where it stopped, refuses another config, and writes its curve; the buffer
+//! file round-trips; Table 2's Markdown.
+
+use artigraph::device::DeviceChoice;
+use artigraph::rl::door_env::{DoorConfig, Setting};
+use artigraph::rl::replay::{ReplayBuffer, Transition};
+use artigraph::rl::run::{
+    EpisodeRecord, Progress, RlConfig, Table2Row, curve_csv, evaluate, plot_runs, table2_markdown,
+    train,
+};
+use artigraph::rl::sac::SacConfig;
+
+fn tiny(episodes: usize) -> RlConfig {
+    RlConfig::new()
+        .with_episodes(episodes)
+        .with_checkpoint_every(1)
+        .with_sac(
+            SacConfig::new()
+                .with_hidden(16)
+                .with_batch_size(8)
+                .with_warmup_steps(10)
+                .with_buffer_capacity(1000),
+        )
+        .with_env(DoorConfig {
+            horizon: 15,
+            ..DoorConfig::default()
+        })
+}
+
+#[test]
+fn a_run_resumes_where_it_stopped_and_refuses_another_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let device = DeviceChoice::Flex.device();
+    let first = train(&run, &tiny(2), &device, true).unwrap();
+    assert_eq!(first.episodes.len(), 2);
+    assert_eq!(first.env_steps, 30);
+    assert_eq!(first.updates, 30 - 10 + 1);
+    // Asked for more, the same folder carries on from episode 3: the first two are kept as they were.
+    let resumed = train(&run, &tiny(3), &device, true).unwrap();
+    assert_eq!(resumed.episodes.len(), 3);
+    assert_eq!(&resumed.episodes[..2], &first.episodes[..]);
+    assert_eq!(resumed.env_steps, 45);
+    // The curve is plotted too: a 900 × 500 PNG.
+    let png = std::fs::read(run.join("curve.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 900);
+    assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 500);
+    assert_eq!(plot_runs(dir.path()).unwrap(), 1);
+    assert!(dir.path().join("curves.png").exists());
+    let csv = std::fs::read_to_string(run.join("curve.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    // Another seed in the same folder is refused, naming the config.
+    let err = train(&run, &tiny(3).with_seed(9), &device, true)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("config.json") && err.contains("another config"),
+        "{err}"
+    );
+    // The trained policy evaluates on fresh doors.
+    let result = evaluate(&run, 2, &device, true).unwrap();
+    assert_eq!(result.trials, 2);
+    assert!(result.successes <= 2);
+    // A broken buffer file is an error that names it, not a panic.
+    std::fs::write(run.join("buffer.bin"), b"short").unwrap();
+    let err = train(&run, &tiny(4), &device, true)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("buffer.bin"), "{err}");
+}
+
+#[test]
+fn the_buffer_file_round_trips() {
+    let mut buffer = ReplayBuffer::new(3, 2, 1);
+    for r in 0..5 {
+        let r = r as f32;
+        buffer
+            .push(&Transition {
+                obs: vec![r, -r],
+                action: vec![0.5 * r],
+                reward: r,
+                next_obs: vec![r + 1.0, 0.0],
+                terminal: r == 4.0,
+            })
+            .unwrap();
+    }
+    let bytes = buffer.to_bytes();
+    assert_eq!(ReplayBuffer::from_bytes(&bytes).unwrap(), buffer);
+    assert!(ReplayBuffer::from_bytes(&bytes[..bytes.len() - 1]).is_err());
+    assert!(ReplayBuffer::from_bytes(&bytes[..10]).is_err());
+}
+
+#[test]
+fn the_curve_and_table2_carry_their_figures() {
+    let progress = Progress {
+        episodes: (0..12)
+            .map(|k| EpisodeRecord {
+                reward: k as f64,
+                success: k == 11,
+                seconds: 1.0,
+            })
+            .collect(),
+        env_steps: 6000,
+        updates: 5000,
+    };
+    let csv = curve_csv(&progress);
+    let last = csv.lines().last().unwrap();
+    // Episode 12: reward 11, a success, mean of episodes 3..=12 (rewards 2..=11) = 6.5.
+    assert_eq!(last, "12,11.0000,1,6.5000");
+    let rows = [
+        Table2Row {
+            setting: Setting::WithoutArti,
+            seed: 0,
+            episodes: 150,
+            env_steps: 75000,
+            success_rate: 0.0,
+            train_seconds: 600.0,
+        },
+        Table2Row {
+            setting: Setting::WithArti,
+            seed: 0,
+            episodes: 150,
+            env_steps: 75000,
+            success_rate: 0.62,
+            train_seconds: 660.0,
+        },
+    ];
+    let md = table2_markdown(&rows, 100);
+    assert!(
+        md.contains("| with-arti | 0 | 150 | 75000 | 11.0 min | 62.0% |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| without-arti | 0.0% (1 seeds) | 0% |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| with-arti | 62.0% (1 seeds) | 49.4% |"),
+        "{md}"
+    );
+}
