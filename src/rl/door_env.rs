@@ -473,14 +473,16 @@ impl DoorEnv {
         out
     }
 
+    /// The joint that carries `body` in its multibody.
+    fn joint_mut(&mut self, body: RigidBodyHandle) -> Option<&mut GenericJoint> {
+        let l = *self.multibody_joints.rigid_body_link(body)?;
+        let mb = self.multibody_joints.get_multibody_mut(l.multibody)?;
+        Some(&mut mb.link_mut(l.id)?.joint.data)
+    }
+
     fn set_motor(&mut self, body: RigidBodyHandle, axis: JointAxis, target: f32) {
-        if let Some(l) = self.multibody_joints.rigid_body_link(body).copied()
-            && let Some(mb) = self.multibody_joints.get_multibody_mut(l.multibody)
-            && let Some(link) = mb.link_mut(l.id)
-        {
-            link.joint
-                .data
-                .set_motor_position(axis, target, ARM_STIFFNESS, ARM_DAMPING);
+        if let Some(joint) = self.joint_mut(body) {
+            joint.set_motor_position(axis, target, ARM_STIFFNESS, ARM_DAMPING);
         }
     }
 
@@ -494,11 +496,8 @@ impl DoorEnv {
         } else {
             self.config.latch_play
         } as f32;
-        if let Some(l) = self.multibody_joints.rigid_body_link(self.hinge).copied()
-            && let Some(mb) = self.multibody_joints.get_multibody_mut(l.multibody)
-            && let Some(link) = mb.link_mut(l.id)
-        {
-            link.joint.data.set_limits(JointAxis::AngX, [0.0, upper]);
+        if let Some(joint) = self.joint_mut(self.hinge) {
+            joint.set_limits(JointAxis::AngX, [0.0, upper]);
         }
     }
 

@@ -70,32 +70,39 @@ fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> crate::Result<()> 
     write_atomic(path, text.as_bytes())
 }
 
+/// Episodes the curves' moving mean reaches back over.
+const WINDOW: usize = 10;
+
+/// The mean reward of episode `k` (0-based) and the ones before it, at most [`WINDOW`] in all.
+fn moving_mean(episodes: &[EpisodeRecord], k: usize) -> f64 {
+    let window = &episodes[(k + 1).saturating_sub(WINDOW)..=k];
+    window.iter().map(|e| e.reward).sum::<f64>() / window.len() as f64
+}
+
 /// The reward curve: episode, its reward, success, and the mean reward of the last 10 episodes.
 pub fn curve_csv(progress: &Progress) -> String {
     let mut out = String::from("episode,reward,success,mean_reward_10\n");
     for (k, e) in progress.episodes.iter().enumerate() {
-        let window = &progress.episodes[k.saturating_sub(9)..=k];
-        let mean = window.iter().map(|e| e.reward).sum::<f64>() / window.len() as f64;
         out.push_str(&format!(
             "{},{:.4},{},{:.4}\n",
             k + 1,
             e.reward,
             e.success as u8,
-            mean
+            moving_mean(&progress.episodes, k)
         ));
     }
     out
 }
 
-/// (episode, mean reward of the last 10) for a plot.
-pub fn mean_curve(progress: &Progress) -> Vec<(f64, f64)> {
-    (0..progress.episodes.len())
-        .map(|k| {
-            let window = &progress.episodes[k.saturating_sub(9)..=k];
-            let mean = window.iter().map(|e| e.reward).sum::<f64>() / window.len() as f64;
-            ((k + 1) as f64, mean)
-        })
-        .collect()
+/// A run's line in the plots: (episode, mean reward of the last 10), labelled by setting and seed.
+fn run_curve(config: &RlConfig, progress: &Progress) -> Curve {
+    Curve {
+        label: format!("{} seed {}", setting_name(config.setting), config.seed),
+        group: config.setting.informed() as usize,
+        points: (0..progress.episodes.len())
+            .map(|k| ((k + 1) as f64, moving_mean(&progress.episodes, k)))
+            .collect(),
+    }
 }
 
 /// Writes the agent, buffer and progress: the agent first, `progress.json` last, so a kill between them resumes
@@ -218,8 +225,7 @@ pub fn train(
             success,
             seconds: start.elapsed().as_secs_f64(),
         });
-        let recent = &progress.episodes[progress.episodes.len().saturating_sub(10)..];
-        let mean = recent.iter().map(|e| e.reward).sum::<f64>() / recent.len() as f64;
+        let mean = moving_mean(&progress.episodes, progress.episodes.len() - 1);
         bar.set_message(format!("mean R {mean:.1}"));
         bar.inc(1);
         if progress.episodes.len() % config.checkpoint_every.max(1) == 0
@@ -229,12 +235,11 @@ pub fn train(
         }
     }
     bar.finish_and_clear();
-    let curve = Curve {
-        label: format!("{} seed {}", setting_name(config.setting), config.seed),
-        group: config.setting.informed() as usize,
-        points: mean_curve(&progress),
-    };
-    plot_curves(&dir.join("curve.png"), "SAC on the latched door", &[curve])?;
+    plot_curves(
+        &dir.join("curve.png"),
+        "SAC on the latched door",
+        &[run_curve(config, &progress)],
+    )?;
     Ok(progress)
 }
 
@@ -327,11 +332,7 @@ pub fn experiment(
             config.seed = seed;
             let progress = train(&dir, &config, device, quiet)?;
             let eval = evaluate(&dir, trials, device, quiet)?;
-            curves.push(Curve {
-                label: format!("{} seed {seed}", setting_name(setting)),
-                group: setting.informed() as usize,
-                points: mean_curve(&progress),
-            });
+            curves.push(run_curve(&config, &progress));
             rows.push(Table2Row {
                 setting,
                 seed,
@@ -362,11 +363,7 @@ pub fn plot_runs(out: &Path) -> crate::Result<usize> {
     for dir in &dirs {
         let config: RlConfig = read_json(&dir.join("config.json"))?;
         let progress: Progress = read_json(&dir.join("progress.json"))?;
-        curves.push(Curve {
-            label: format!("{} seed {}", setting_name(config.setting), config.seed),
-            group: config.setting.informed() as usize,
-            points: mean_curve(&progress),
-        });
+        curves.push(run_curve(&config, &progress));
     }
     plot_curves(
         &out.join("curves.png"),
