@@ -31,6 +31,19 @@ pub fn adam_optimizer(config: &AdamConfig) -> ModuleOptimizer {
     }
 }
 
+/// Gradients and moments below these are taken as zero, so that no product in the loop is subnormal.
+///
+/// Subnormal arithmetic is about a hundred times slower on x86. SAC's critics hold many weights whose gradient
+/// is zero (inputs that stay 0, dead ReLUs); their second moments decay by β₂ per step through the subnormal
+/// range for thousands of steps, and that made Adam 60% of a SAC update. What is flushed moves a parameter by at
+/// most lr·1e-16/ε, far below f32 resolution at any weight's scale.
+pub const TINY_GRAD: f32 = 1e-15;
+pub const TINY_MOMENT: f32 = 1e-30;
+
+fn flush(x: f32, tiny: f32) -> f32 {
+    if x.abs() < tiny { 0.0 } else { x }
+}
+
 /// Adam's update for f32 parameters in one loop; other dtypes go through Burn's Adam.
 #[derive(Clone)]
 pub struct FusedAdam {
@@ -104,8 +117,9 @@ impl Optimizer for FusedAdam {
         let lr = lr as f32;
         let (b1, b2) = (self.beta_1, self.beta_2);
         for (((p, &g), m), v) in ps.iter_mut().zip(gs).zip(ms.iter_mut()).zip(vs.iter_mut()) {
-            *m = *m * b1 + g * (1.0 - b1);
-            *v = *v * b2 + g * g * (1.0 - b2);
+            let g = flush(g, TINY_GRAD);
+            *m = flush(*m, TINY_MOMENT) * b1 + g * (1.0 - b1);
+            *v = flush(*v, TINY_MOMENT) * b2 + g * g * (1.0 - b2);
             *p -= *m * factor / (v.sqrt() + eps) * lr;
         }
         let tensor = |data| Tensor::<D>::from_data(data, &device);
@@ -188,6 +202,23 @@ mod tests {
         let mut resumed = adam_optimizer(&config).from_bytes(bytes).unwrap();
         let actual = train(&mut resumed, model, &[0.2]);
         close(&values(&actual), &values(&expected));
+    }
+
+    #[test]
+    fn vanishing_moments_become_zero_not_subnormal() {
+        let device = crate::device::DeviceChoice::Flex.device();
+        let adam = FusedAdam::from_config(&AdamConfig::new()).unwrap();
+        let t = |v: [f32; 3]| Tensor::<1>::from_floats(v, &device);
+        let moments =
+            AdaptiveMomentumState::new(100, t([1e-31, 1e-31, 1e-3]), t([1e-31, 1e-31, 1e-3]));
+        let state = AdamState::new(moments);
+        let (_, state) = adam.step(1e-3, t([0.5; 3]), t([1e-16, 0.0, 0.0]), Some(state));
+        let state = state.unwrap();
+        let read = |x: Tensor<1>| x.into_data().try_to_vec::<f32>().unwrap();
+        let (m, v) = (read(state.momentum.moment_1), read(state.momentum.moment_2));
+        assert_eq!((m[0], m[1], v[0], v[1]), (0.0, 0.0, 0.0, 0.0));
+        assert!(m.iter().chain(&v).all(|x| *x == 0.0 || x.is_normal()));
+        assert!((m[2] - 0.9e-3).abs() < 1e-9 && (v[2] - 0.999e-3).abs() < 1e-9);
     }
 
     #[test]
