@@ -2,6 +2,7 @@
 //! file round-trips; Table 2's Markdown.
 
 use artigraph::device::DeviceChoice;
+use artigraph::rl::door_cloud::PerceptionStats;
 use artigraph::rl::door_env::{DoorConfig, Setting};
 use artigraph::rl::replay::{ReplayBuffer, Transition};
 use artigraph::rl::run::{
@@ -111,19 +112,39 @@ fn the_curve_and_table2_carry_their_figures() {
     let rows = [
         Table2Row {
             setting: Setting::WithoutArti,
+            predicted: false,
             seed: 0,
             episodes: 150,
             env_steps: 75000,
             success_rate: 0.0,
             train_seconds: 600.0,
+            perception: None,
         },
         Table2Row {
             setting: Setting::WithArti,
+            predicted: false,
             seed: 0,
             episodes: 150,
             env_steps: 75000,
             success_rate: 0.62,
             train_seconds: 660.0,
+            perception: None,
+        },
+        Table2Row {
+            setting: Setting::WithArti,
+            predicted: true,
+            seed: 0,
+            episodes: 150,
+            env_steps: 75000,
+            success_rate: 0.5,
+            train_seconds: 660.0,
+            perception: Some(PerceptionStats {
+                readings: 900,
+                handle_error_deg: 2.5,
+                hinge_error_deg: 1.25,
+                tree_accuracy: 0.99,
+                ms_per_reading: 9.0,
+            }),
         },
     ];
     let md = table2_markdown(&rows, 100);
@@ -137,6 +158,15 @@ fn the_curve_and_table2_carry_their_figures() {
     );
     assert!(
         md.contains("| with-arti | 62.0% (1 seeds) | 49.4% |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| with-predicted-arti | 0 | 150 | 75000 | 11.0 min | 50.0% |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| 0 | 900 | 2.5° | 1.2° | 0.990 | 9.0 ms |")
+            || md.contains("| 0 | 900 | 2.5° | 1.3° | 0.990 | 9.0 ms |"),
         "{md}"
     );
 }

@@ -6,10 +6,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
+use artigraph::Decomposer;
 use artigraph::atomic::write_atomic;
 use artigraph::device::{DeviceChoice, on_pool};
+use artigraph::rl::door_cloud::ArtiEstimator;
+use artigraph::rl::door_cloud::write_door_dataset;
 use artigraph::rl::door_env::Setting;
-use artigraph::rl::run::{RlConfig, evaluate, experiment, plot_runs, table2_markdown, train};
+use artigraph::rl::run::{RlConfig, evaluate_with, experiment, plot_runs, table2_markdown, train};
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
@@ -49,6 +52,10 @@ enum Command {
         run: PathBuf,
         #[arg(long, default_value_t = 100)]
         trials: usize,
+        /// A decomposer run trained on the environment's door (configs/rl_door.json): the handle and hinge
+        /// angles come from it, read off a cloud of the door at every control step (`with-predicted-arti`).
+        #[arg(long)]
+        decomposer: Option<PathBuf>,
     },
     /// Both settings over --seeds, then Table 2 (to stdout and OUT/table2.md, rows in OUT/table2.json).
     Experiment {
@@ -60,6 +67,22 @@ enum Command {
         trials: usize,
         #[arg(long, default_value = "checkpoints/rl")]
         out: PathBuf,
+        /// Adds `with-predicted-arti`: each with-arti policy on this decomposer run's readings.
+        #[arg(long)]
+        decomposer: Option<PathBuf>,
+    },
+    /// Writes varied copies of the environment's door, the training set of the decomposer that
+    /// `--decomposer` reads the door's state with (train it with configs/rl_door.json).
+    DoorData {
+        #[arg(long, default_value = "datasets/rl_door")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 300)]
+        instances: usize,
+        /// Each dimension varies by up to this fraction of the environment's.
+        #[arg(long, default_value_t = 0.2)]
+        spread: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
     /// Plots the reward curves of every run under --out into OUT/curves.png.
     Plot {
@@ -94,13 +117,49 @@ fn main() -> Result<()> {
                     out.join("curve.csv").display()
                 );
             }
-            Command::Eval { run, trials } => {
-                let result = evaluate(&run, trials, &device, quiet)?;
+            Command::Eval {
+                run,
+                trials,
+                decomposer,
+            } => {
+                let mut estimator = match &decomposer {
+                    Some(dir) => {
+                        let config = RlConfig::of_run(&run)?;
+                        let model = Decomposer::load(dir, &device)?;
+                        Some(ArtiEstimator::new(&config.env, model, dir, config.seed)?)
+                    }
+                    None => None,
+                };
+                let result = evaluate_with(&run, trials, &device, quiet, estimator.as_mut())?;
                 println!(
                     "success rate {:.1}% ({} of {} randomised doors)",
                     100.0 * result.rate(),
                     result.successes,
                     result.trials
+                );
+                if let Some(p) = result.perception {
+                    println!(
+                        "decomposer readings: {}; handle error {:.1}°, hinge error {:.1}°, tree accuracy {:.3}, {:.1} ms per reading",
+                        p.readings,
+                        p.handle_error_deg,
+                        p.hinge_error_deg,
+                        p.tree_accuracy,
+                        p.ms_per_reading
+                    );
+                }
+            }
+            Command::DoorData {
+                out,
+                instances,
+                spread,
+                seed,
+            } => {
+                let config = RlConfig::new().env;
+                let written = write_door_dataset(&out, instances, spread, seed, &config)?;
+                println!(
+                    "{written} doors written ({} already there) into {}",
+                    instances - written,
+                    out.display()
                 );
             }
             Command::Plot { out } => {
@@ -115,10 +174,19 @@ fn main() -> Result<()> {
                 seeds,
                 trials,
                 out,
+                decomposer,
             } => {
                 let start = Instant::now();
                 let base = RlConfig::new().with_episodes(episodes);
-                let rows = experiment(&out, &base, &seeds, trials, &device, quiet)?;
+                let rows = experiment(
+                    &out,
+                    &base,
+                    &seeds,
+                    trials,
+                    decomposer.as_deref(),
+                    &device,
+                    quiet,
+                )?;
                 let mut table = table2_markdown(&rows, trials);
                 table.push_str(&format!(
                     "\nBudget: {episodes} episodes of {} steps per run; wall time {:.1} min.\n",

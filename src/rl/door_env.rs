@@ -96,13 +96,19 @@ pub fn observation_dim(setting: Setting) -> usize {
 
 /// Finger travel, metres: open at the full value.
 const FINGER_TRAVEL: f32 = 0.04;
-const HINGE_WIDTH: f32 = 0.5;
-const PANEL_HEIGHT: f32 = 0.8;
-const PANEL_THICKNESS: f32 = 0.03;
-const LEVER_LENGTH: f32 = 0.12;
+pub(crate) const HINGE_WIDTH: f32 = 0.5;
+pub(crate) const PANEL_HEIGHT: f32 = 0.8;
+pub(crate) const PANEL_THICKNESS: f32 = 0.03;
+pub(crate) const LEVER_LENGTH: f32 = 0.12;
 /// The lever's height above the panel's foot and the gap between it and the panel.
-const HANDLE_HEIGHT: f32 = 0.35;
-const HANDLE_STANDOFF: f32 = 0.05;
+pub(crate) const HANDLE_HEIGHT: f32 = 0.35;
+pub(crate) const HANDLE_STANDOFF: f32 = 0.05;
+/// The frame: a post beside the hinge, this half-width, centred here in the hinge's frame (x, y).
+pub(crate) const POST_HALF: f32 = 0.03;
+pub(crate) const POST_CENTRE: [f32; 2] = [0.04, -0.04];
+/// The lever's bar and the stem that holds it off the panel: half thicknesses.
+pub(crate) const LEVER_HALF: f32 = 0.012;
+pub(crate) const STEM_HALF: f32 = 0.008;
 /// A light damper on the hinge, so a pushed door does not swing on for ever.
 const HINGE_DAMPING: f32 = 0.2;
 const ARM_STIFFNESS: f32 = 2000.0;
@@ -110,6 +116,15 @@ const ARM_DAMPING: f32 = 90.0;
 /// The arm's links: balls of this radius, whose density gives each link about 1.4 kg.
 const LINK_RADIUS: f32 = 0.055;
 const LINK_DENSITY: f32 = 2000.0;
+
+/// The lever's pivot in the hinge's frame (the frame body's): off the panel's robot side (−x), near its free edge.
+pub(crate) fn lever_pivot() -> [f32; 3] {
+    [
+        -PANEL_THICKNESS / 2.0 - HANDLE_STANDOFF,
+        HINGE_WIDTH - 0.06,
+        HANDLE_HEIGHT,
+    ]
+}
 
 /// One step's result.
 #[derive(Debug, Clone)]
@@ -138,6 +153,7 @@ pub struct DoorEnv {
     params: IntegrationParameters,
     arm: [RigidBodyHandle; DOF],
     fingers: [RigidBodyHandle; 2],
+    frame: RigidBodyHandle,
     hinge: RigidBodyHandle,
     handle: RigidBodyHandle,
     /// The TCP orientation the controller holds.
@@ -282,11 +298,7 @@ impl DoorEnv {
         let dy = rng.random_range(-1.0..=1.0) * config.position_noise;
         let yaw = rng.random_range(-1.0..=1.0) * config.yaw_noise;
         let [x, y, z] = config.handle_position;
-        let pivot = Vec3::new(
-            -PANEL_THICKNESS / 2.0 - HANDLE_STANDOFF,
-            HINGE_WIDTH - 0.06,
-            HANDLE_HEIGHT,
-        );
+        let pivot = Vec3::from(lever_pivot());
         let frame_pose =
             Isometry3::from_parts(
                 nalgebra::Translation3::new(x + dx, y + dy, z),
@@ -294,11 +306,9 @@ impl DoorEnv {
             ) * nalgebra::Translation3::new(-pivot.x as f64, -pivot.y as f64, -pivot.z as f64);
         let frame = bodies.insert(RigidBodyBuilder::fixed().pose(to_pose(&frame_pose)));
         colliders.insert_with_parent(
-            ColliderBuilder::cuboid(0.03, 0.03, PANEL_HEIGHT / 2.0).translation(Vec3::new(
-                0.04,
-                -0.04,
-                PANEL_HEIGHT / 2.0,
-            )),
+            ColliderBuilder::cuboid(POST_HALF, POST_HALF, PANEL_HEIGHT / 2.0).translation(
+                Vec3::new(POST_CENTRE[0], POST_CENTRE[1], PANEL_HEIGHT / 2.0),
+            ),
             frame,
             &mut bodies,
         );
@@ -330,7 +340,7 @@ impl DoorEnv {
                 .can_sleep(false),
         );
         colliders.insert_with_parent(
-            ColliderBuilder::cuboid(0.012, LEVER_LENGTH / 2.0, 0.012)
+            ColliderBuilder::cuboid(LEVER_HALF, LEVER_LENGTH / 2.0, LEVER_HALF)
                 .translation(Vec3::new(0.0, -LEVER_LENGTH / 2.0, 0.0))
                 .friction(1.0)
                 .density(300.0),
@@ -338,11 +348,8 @@ impl DoorEnv {
             &mut bodies,
         );
         colliders.insert_with_parent(
-            ColliderBuilder::cuboid(HANDLE_STANDOFF / 2.0, 0.008, 0.008).translation(Vec3::new(
-                HANDLE_STANDOFF / 2.0,
-                0.0,
-                0.0,
-            )),
+            ColliderBuilder::cuboid(HANDLE_STANDOFF / 2.0, STEM_HALF, STEM_HALF)
+                .translation(Vec3::new(HANDLE_STANDOFF / 2.0, 0.0, 0.0)),
             handle,
             &mut bodies,
         );
@@ -375,6 +382,7 @@ impl DoorEnv {
             params,
             arm,
             fingers,
+            frame,
             hinge,
             handle,
             steps: 0,
@@ -443,6 +451,21 @@ impl DoorEnv {
             .fingers
             .map(|f| self.bodies[f].position() * Vec3::new(0.0, 0.0, 0.045));
         (pivot, tips)
+    }
+
+    /// World poses of the door's frame, panel and lever bodies. Each body's frame is its joint's anchor, as the
+    /// links of [`door_object`](super::door_cloud::door_object) are.
+    pub fn door_poses(&self) -> [Isometry3<f64>; 3] {
+        [self.frame, self.hinge, self.handle].map(|body| {
+            let p = self.bodies[body].position();
+            let (t, r) = (p.translation, p.rotation);
+            Isometry3::from_parts(
+                nalgebra::Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+                )),
+            )
+        })
     }
 
     /// The TCP pose in the base frame, from the simulated joint angles.

@@ -8,11 +8,13 @@ use burn::prelude::*;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
-use super::door_env::{DoorConfig, DoorEnv, Setting, observation_dim};
+use super::door_cloud::{ArtiEstimator, PerceptionStats};
+use super::door_env::{DoorConfig, DoorEnv, PROPRIO_DIM, Setting, observation_dim};
 use super::plot::{Curve, plot_curves};
 use super::replay::{ReplayBuffer, Transition};
 use super::sac::{Sac, SacConfig};
 use crate::atomic::write_atomic;
+use crate::decomposer::Decomposer;
 use crate::error::Error;
 
 /// Action size: TCP dx, dy, dz and the gripper.
@@ -35,6 +37,13 @@ pub struct RlConfig {
     /// Episodes between checkpoints.
     #[config(default = 10)]
     pub checkpoint_every: usize,
+}
+
+impl RlConfig {
+    /// The config a run folder was started with.
+    pub fn of_run(dir: &Path) -> crate::Result<Self> {
+        read_json(&dir.join("config.json"))
+    }
 }
 
 /// One training episode's outcome.
@@ -248,6 +257,9 @@ pub fn train(
 pub struct EvalResult {
     pub trials: usize,
     pub successes: usize,
+    /// How well the decomposer read the door, when it supplied the articulation states.
+    #[serde(default)]
+    pub perception: Option<PerceptionStats>,
 }
 
 impl EvalResult {
@@ -262,7 +274,27 @@ pub fn evaluate(
     device: &Device,
     quiet: bool,
 ) -> crate::Result<EvalResult> {
+    evaluate_with(dir, trials, device, quiet, None)
+}
+
+/// [`evaluate`], with the handle and hinge angles in the observation read by `perception` from a cloud of the
+/// door at every control step instead of taken from the simulator (`with-predicted-arti`). The run must be a
+/// `with-arti` one: its policy is the one that reads those angles.
+pub fn evaluate_with(
+    dir: &Path,
+    trials: usize,
+    device: &Device,
+    quiet: bool,
+    mut perception: Option<&mut ArtiEstimator>,
+) -> crate::Result<EvalResult> {
     let config: RlConfig = read_json(&dir.join("config.json"))?;
+    if perception.is_some() && config.setting != Setting::WithArti {
+        return Err(Error::Invalid {
+            path: dir.join("config.json"),
+            problem: "predicted articulation states need a with-arti run, whose policy reads them"
+                .into(),
+        });
+    }
     let mut agent = Sac::load(
         config.sac.clone(),
         observation_dim(config.setting),
@@ -275,6 +307,19 @@ pub fn evaluate(
     if quiet {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
+    let mut stats = PerceptionStats::default();
+    // The simulator's angles in `obs`, replaced by what the decomposer reads when it is there.
+    let mut perceive = |env: &DoorEnv, obs: &mut [f32], stats: &mut PerceptionStats| {
+        let Some(estimator) = perception.as_deref_mut() else {
+            return Ok(());
+        };
+        let (handle, hinge) = (env.handle_angle(), env.hinge_angle());
+        let estimate = estimator.estimate(handle, hinge)?;
+        stats.add(&estimate, handle, hinge);
+        obs[PROPRIO_DIM] = estimate.handle as f32;
+        obs[PROPRIO_DIM + 1] = estimate.hinge as f32;
+        crate::Result::Ok(())
+    };
     let mut successes = 0;
     for k in 0..trials {
         let mut env = DoorEnv::new(
@@ -283,6 +328,7 @@ pub fn evaluate(
             EVAL_SEED_BASE + k as u64,
         );
         let mut obs = env.observation();
+        perceive(&env, &mut obs, &mut stats)?;
         loop {
             let a = agent.act(&obs, true);
             let step = env.step(&[a[0], a[1], a[2], a[3]]);
@@ -294,31 +340,59 @@ pub fn evaluate(
                 break;
             }
             obs = step.observation;
+            perceive(&env, &mut obs, &mut stats)?;
         }
         bar.inc(1);
+        if stats.readings > 0 {
+            bar.set_message(format!(
+                "{successes} opened; hinge read to {:.1}°",
+                stats.hinge_error_deg
+            ));
+        }
     }
     bar.finish_and_clear();
-    Ok(EvalResult { trials, successes })
+    Ok(EvalResult {
+        trials,
+        successes,
+        perception: (stats.readings > 0).then_some(stats),
+    })
 }
 
 /// One row of Table 2.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Table2Row {
     pub setting: Setting,
+    /// A `with-arti` policy evaluated on the decomposer's angles (`with-predicted-arti`).
+    #[serde(default)]
+    pub predicted: bool,
     pub seed: u64,
     pub episodes: usize,
     pub env_steps: usize,
     pub success_rate: f64,
     pub train_seconds: f64,
+    #[serde(default)]
+    pub perception: Option<PerceptionStats>,
+}
+
+impl Table2Row {
+    pub fn name(&self) -> &'static str {
+        if self.predicted {
+            "with-predicted-arti"
+        } else {
+            setting_name(self.setting)
+        }
+    }
 }
 
 /// Both settings over `seeds`, each trained to `base.episodes` in `out/<setting>-seed<S>` (resuming what is
-/// there) and evaluated over `trials` doors.
+/// there) and evaluated over `trials` doors; with `decomposer` (a run trained on the environment's door), each
+/// `with-arti` policy is evaluated on its readings too.
 pub fn experiment(
     out: &Path,
     base: &RlConfig,
     seeds: &[u64],
     trials: usize,
+    decomposer: Option<&Path>,
     device: &Device,
     quiet: bool,
 ) -> crate::Result<Vec<Table2Row>> {
@@ -333,16 +407,31 @@ pub fn experiment(
             let progress = train(&dir, &config, device, quiet)?;
             let eval = evaluate(&dir, trials, device, quiet)?;
             curves.push(run_curve(&config, &progress));
-            rows.push(Table2Row {
+            let row = Table2Row {
                 setting,
+                predicted: false,
                 seed,
                 episodes: progress.episodes.len(),
                 env_steps: progress.env_steps,
                 success_rate: eval.rate(),
                 train_seconds: progress.episodes.iter().map(|e| e.seconds).sum(),
-            });
+                perception: None,
+            };
+            rows.push(row.clone());
+            if let (Some(run), Setting::WithArti) = (decomposer, setting) {
+                let mut estimator =
+                    ArtiEstimator::new(&config.env, Decomposer::load(run, device)?, run, seed)?;
+                let eval = evaluate_with(&dir, trials, device, quiet, Some(&mut estimator))?;
+                rows.push(Table2Row {
+                    predicted: true,
+                    success_rate: eval.rate(),
+                    perception: eval.perception,
+                    ..row
+                });
+            }
         }
     }
+    rows.sort_by_key(|r| (r.setting == Setting::WithArti, r.predicted, r.seed));
     plot_curves(
         &out.join("curves.png"),
         "SAC on the latched door (Figure E.2)",
@@ -388,7 +477,7 @@ pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
     for r in rows {
         out.push_str(&format!(
             "| {} | {} | {} | {} | {:.1} min | {:.1}% |\n",
-            setting_name(r.setting),
+            r.name(),
             r.seed,
             r.episodes,
             r.env_steps,
@@ -397,18 +486,40 @@ pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
         ));
     }
     out.push_str("\n| setting | ours, mean over seeds | paper |\n|---|---|---|\n");
-    for (setting, paper) in [(Setting::WithoutArti, "0%"), (Setting::WithArti, "49.4%")] {
-        let runs: Vec<&Table2Row> = rows.iter().filter(|r| r.setting == setting).collect();
+    for (name, paper) in [
+        ("without-arti", "0%"),
+        ("with-arti", "49.4%"),
+        ("with-predicted-arti", "— (left to future work)"),
+    ] {
+        let runs: Vec<&Table2Row> = rows.iter().filter(|r| r.name() == name).collect();
         if runs.is_empty() {
             continue;
         }
         let mean = runs.iter().map(|r| r.success_rate).sum::<f64>() / runs.len() as f64;
         out.push_str(&format!(
-            "| {} | {:.1}% ({} seeds) | {paper} |\n",
-            setting_name(setting),
+            "| {name} | {:.1}% ({} seeds) | {paper} |\n",
             100.0 * mean,
             runs.len()
         ));
+    }
+    let read: Vec<&Table2Row> = rows.iter().filter(|r| r.perception.is_some()).collect();
+    if !read.is_empty() {
+        out.push_str(
+            "\nThe decomposer's readings in with-predicted-arti, over every control step of the evaluation:\n\n\
+             | seed | readings | handle error | hinge error | tree accuracy | time per reading |\n|---|---|---|---|---|---|\n",
+        );
+        for r in read {
+            let p = r.perception.unwrap_or_default();
+            out.push_str(&format!(
+                "| {} | {} | {:.1}° | {:.1}° | {:.3} | {:.1} ms |\n",
+                r.seed,
+                p.readings,
+                p.handle_error_deg,
+                p.hinge_error_deg,
+                p.tree_accuracy,
+                p.ms_per_reading
+            ));
+        }
     }
     out
 }

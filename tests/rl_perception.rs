@@ -1,0 +1,121 @@
+//! `with-predicted-arti`'s perception: the door object the decomposer sees moves as the simulated door does, the
+//! estimator's readings stay within the joints' ranges, and only a with-arti policy is given them.
+
+mod common;
+
+use artigraph::Decomposer;
+use artigraph::cloud::{CaptureConfig, GroupingConfig, SurfaceModel, forward_kinematics};
+use artigraph::device::DeviceChoice;
+use artigraph::model::dvae::DvaeConfig;
+use artigraph::model::mpnn::MpnnConfig;
+use artigraph::rl::door_cloud::{ArtiEstimator, DoorGeometry, PerceptionStats, door_object};
+use artigraph::rl::door_env::{DoorConfig, DoorEnv, Setting};
+use artigraph::rl::run::{RlConfig, evaluate_with};
+use artigraph::train::run::RunConfig;
+
+#[test]
+fn the_door_object_moves_as_the_simulated_door() {
+    let config = DoorConfig::default();
+    let mut env = DoorEnv::new(config.clone(), Setting::WithArti, 3);
+    // Pull the door and turn the handle, as the latch test does, so both joints are well away from zero.
+    env.push(false, 5.0);
+    env.push(true, 0.5);
+    env.simulate(150);
+    let (handle, hinge) = (env.handle_angle(), env.hinge_angle());
+    assert!(
+        handle > 0.3 && hinge > 0.05,
+        "handle {handle}, hinge {hinge}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let object = door_object("door", &DoorGeometry::environment(), &config);
+    object.write(dir.path()).unwrap();
+    let model = SurfaceModel::load(&dir.path().join("door")).unwrap();
+    let o = &model.object;
+    let joint_to = |link: &str| {
+        (0..o.joints().len())
+            .find(|&j| o.joints()[j].child == link)
+            .unwrap()
+    };
+    let mut q = vec![0.0; o.joints().len()];
+    q[joint_to("link_1")] = hinge;
+    q[joint_to("link_2")] = handle;
+    let poses = forward_kinematics(o, &q);
+    let [frame, panel, lever] = env.door_poses();
+    for (body, link) in [(panel, "link_1"), (lever, "link_2")] {
+        let simulated = frame.inverse() * body;
+        let modelled = poses[o.link_index(link).unwrap()];
+        let offset = (simulated.translation.vector - modelled.translation.vector).norm();
+        let turn = simulated.rotation.angle_to(&modelled.rotation);
+        assert!(
+            offset < 2e-3 && turn < 2e-3,
+            "{link}: {offset} m, {turn} rad"
+        );
+    }
+}
+
+/// A decomposer of tiny shapes with initial weights: its readings mean nothing, their plumbing is real.
+fn untrained_decomposer() -> Decomposer {
+    let mut c = RunConfig::new();
+    c.tokenizer_data.capture = CaptureConfig::new().with_num_points(128).with_oversample(2);
+    c.tokenizer.model = DvaeConfig::new()
+        .with_grouping(GroupingConfig::new().with_num_groups(16).with_group_size(8))
+        .with_encoder_hidden([8, 8, 16])
+        .with_encoder_dim(8)
+        .with_num_tokens(16)
+        .with_token_dim(8)
+        .with_dgcnn_width(4)
+        .with_decoder_dim(8)
+        .with_decoder_mlp_hidden(16)
+        .with_decoder_fold_hidden(8);
+    c.gnn.model = MpnnConfig::new()
+        .with_input_dim(8)
+        .with_hidden(16)
+        .with_edge_hidden(16)
+        .with_iterations(1);
+    Decomposer::with_initial_weights(c, common::name_table(), &DeviceChoice::Flex.device())
+}
+
+#[test]
+fn readings_stay_within_the_joint_ranges() {
+    let config = DoorConfig::default();
+    let run = std::path::Path::new("<untrained>");
+    let mut estimator = ArtiEstimator::new(&config, untrained_decomposer(), run, 0).unwrap();
+    let mut stats = PerceptionStats::default();
+    for (handle, hinge) in [(0.0, 0.0), (0.7, 0.01), (1.2, 0.9)] {
+        let e = estimator.estimate(handle, hinge).unwrap();
+        assert!((0.0..=config.handle_limit).contains(&e.handle), "{e:?}");
+        assert!((0.0..=config.hinge_limit).contains(&e.hinge), "{e:?}");
+        assert!(e.seconds > 0.0);
+        stats.add(&e, handle, hinge);
+    }
+    assert_eq!(stats.readings, 3);
+    assert!(stats.hinge_error_deg.is_finite() && stats.handle_error_deg.is_finite());
+    assert!((0.0..=1.0).contains(&stats.tree_accuracy));
+}
+
+#[test]
+fn only_a_with_arti_policy_is_given_predicted_states() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = RlConfig::new().with_setting(Setting::WithoutArti);
+    std::fs::write(
+        dir.path().join("config.json"),
+        serde_json::to_string(&config).unwrap(),
+    )
+    .unwrap();
+    let mut estimator = ArtiEstimator::new(
+        &config.env,
+        untrained_decomposer(),
+        std::path::Path::new("<untrained>"),
+        0,
+    )
+    .unwrap();
+    let device = DeviceChoice::Flex.device();
+    let err = evaluate_with(dir.path(), 1, &device, true, Some(&mut estimator))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("config.json") && err.contains("with-arti"),
+        "{err}"
+    );
+}
