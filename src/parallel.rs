@@ -1,29 +1,73 @@
 //! Independent jobs spread over the machine's cores, their results in the jobs' order.
 
-/// `f` of every job, in order, or the first error in job order. Jobs are cut into one contiguous chunk per core;
-/// callers give every job its own seeded generator, so that results do not depend on the core count.
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// `f` of every job, in order, or the first error in job order. Each core takes the next job as it becomes free,
+/// so jobs of very different costs (a failed door episode runs to the horizon, a success stops early) still share
+/// the cores. Callers give every job its own seeded generator, so that results do not depend on the core count.
 pub fn try_map<J: Sync, T: Send>(
     jobs: &[J],
     f: impl Fn(&J) -> crate::Result<T> + Sync,
 ) -> crate::Result<Vec<T>> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let chunk = jobs.len().div_ceil(threads).max(1);
-    let parts: Vec<crate::Result<Vec<T>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = jobs
-            .chunks(chunk)
-            .map(|part| scope.spawn(|| part.iter().map(&f).collect()))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
-            .collect()
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(jobs.len())
+        .max(1);
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<crate::Result<T>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(k) else { break };
+                    let result = f(job);
+                    if let Ok(mut slot) = slots[k].lock() {
+                        *slot = Some(result);
+                    }
+                }
+            });
+        }
     });
-    let mut out = Vec::with_capacity(jobs.len());
-    for part in parts {
-        out.extend(part?);
+    slots
+        .into_iter()
+        .map(|slot| {
+            slot.into_inner()
+                .ok()
+                .flatten()
+                .expect("every job ran: a panicking job re-raises its panic when the scope ends")
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn results_and_the_first_error_come_in_job_order() {
+        // Unequal costs: the early jobs are slow, so later ones finish first.
+        let jobs: Vec<u64> = (0..12).collect();
+        let slow = |&k: &u64| {
+            std::thread::sleep(std::time::Duration::from_millis(12u64.saturating_sub(k)));
+            Ok(k * k)
+        };
+        let squares = try_map(&jobs, slow).unwrap();
+        assert_eq!(squares, jobs.iter().map(|k| k * k).collect::<Vec<_>>());
+        let failing = |&k: &u64| {
+            if k % 5 == 4 {
+                Err(crate::Error::Invalid {
+                    path: format!("job{k}").into(),
+                    problem: "fails".into(),
+                })
+            } else {
+                Ok(k)
+            }
+        };
+        let err = try_map(&jobs, failing).unwrap_err().to_string();
+        assert!(err.contains("job4"), "{err}");
+        assert!(try_map(&[] as &[u64], slow).unwrap().is_empty());
     }
-    Ok(out)
 }

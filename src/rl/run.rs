@@ -396,8 +396,8 @@ pub fn experiment(
     device: &Device,
     quiet: bool,
 ) -> crate::Result<Vec<Table2Row>> {
-    let mut rows = Vec::new();
-    let mut curves = Vec::new();
+    // Train (or resume) each run, one after another: every run already uses the cores it was given.
+    let mut runs = Vec::new();
     for setting in [Setting::WithoutArti, Setting::WithArti] {
         for &seed in seeds {
             let dir: PathBuf = out.join(format!("{}-seed{seed}", setting_name(setting)));
@@ -405,33 +405,58 @@ pub fn experiment(
             config.setting = setting;
             config.seed = seed;
             let progress = train(&dir, &config, device, quiet)?;
-            let eval = evaluate(&dir, trials, device, quiet)?;
-            curves.push(run_curve(&config, &progress));
-            let row = Table2Row {
-                setting,
-                predicted: false,
-                seed,
+            runs.push((dir, config, progress));
+        }
+    }
+    // Evaluate every run, and each with-arti one again on the decomposer's readings, spread over the cores.
+    let jobs: Vec<(usize, bool)> = runs
+        .iter()
+        .enumerate()
+        .flat_map(|(i, (_, config, _))| {
+            let predicted = decomposer.is_some() && config.setting == Setting::WithArti;
+            std::iter::once((i, false)).chain(predicted.then_some((i, true)))
+        })
+        .collect();
+    let bar = crate::progress::bar(jobs.len() as u64, "evaluations");
+    if quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let evals = crate::parallel::try_map(&jobs, |&(i, predicted)| {
+        let (dir, config, _) = &runs[i];
+        let eval = match decomposer.filter(|_| predicted) {
+            Some(run) => {
+                let model = Decomposer::load(run, device)?;
+                let mut estimator = ArtiEstimator::new(&config.env, model, run, config.seed)?;
+                evaluate_with(dir, trials, device, true, Some(&mut estimator))
+            }
+            None => evaluate_with(dir, trials, device, true, None),
+        };
+        bar.inc(1);
+        eval
+    })?;
+    bar.finish_and_clear();
+    let mut rows = jobs
+        .iter()
+        .zip(evals)
+        .map(|(&(i, predicted), eval)| {
+            let (_, config, progress) = &runs[i];
+            Table2Row {
+                setting: config.setting,
+                predicted,
+                seed: config.seed,
                 episodes: progress.episodes.len(),
                 env_steps: progress.env_steps,
                 success_rate: eval.rate(),
                 train_seconds: progress.episodes.iter().map(|e| e.seconds).sum(),
-                perception: None,
-            };
-            rows.push(row.clone());
-            if let (Some(run), Setting::WithArti) = (decomposer, setting) {
-                let mut estimator =
-                    ArtiEstimator::new(&config.env, Decomposer::load(run, device)?, run, seed)?;
-                let eval = evaluate_with(&dir, trials, device, quiet, Some(&mut estimator))?;
-                rows.push(Table2Row {
-                    predicted: true,
-                    success_rate: eval.rate(),
-                    perception: eval.perception,
-                    ..row
-                });
+                perception: eval.perception,
             }
-        }
-    }
+        })
+        .collect::<Vec<_>>();
     rows.sort_by_key(|r| (r.setting == Setting::WithArti, r.predicted, r.seed));
+    let curves: Vec<Curve> = runs
+        .iter()
+        .map(|(_, config, progress)| run_curve(config, progress))
+        .collect();
     plot_curves(
         &out.join("curves.png"),
         "SAC on the latched door (Figure E.2)",
