@@ -41,7 +41,7 @@ enum Command {
         setting: Setting,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = 750)]
         episodes: usize,
         #[arg(long)]
         out: PathBuf,
@@ -59,7 +59,7 @@ enum Command {
     },
     /// Both settings over --seeds, then Table 2 (to stdout and OUT/table2.md, rows in OUT/table2.json).
     Experiment {
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = 750)]
         episodes: usize,
         #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
         seeds: Vec<u64>,
@@ -189,7 +189,9 @@ fn main() -> Result<()> {
                 )?;
                 let mut table = table2_markdown(&rows, trials);
                 table.push_str(&format!(
-                    "\nBudget: {episodes} episodes of {} steps per run; wall time {:.1} min.\n",
+                    "\nBudget: every run trained to at least {episodes} episodes of {} steps (each run's count is in \
+                     the table; the paper's was 2,000). This command's wall time: {:.1} min; runs already trained \
+                     that far were only evaluated.\n",
                     base.env.horizon,
                     start.elapsed().as_secs_f64() / 60.0
                 ));

@@ -28,7 +28,7 @@ pub struct RlConfig {
     pub setting: Setting,
     #[config(default = 0)]
     pub seed: u64,
-    #[config(default = 200)]
+    #[config(default = 750)]
     pub episodes: usize,
     #[config(default = "SacConfig::new()")]
     pub sac: SacConfig,
