@@ -1,15 +1,15 @@
 //! A whole tiny run (data, tokenizer, ψ cache, GNN) trained through the run functions, then used as `eval` and as
 //! a library: `Decomposer::load(run)?.decompose(&cloud)?`.
 
+mod common;
+
 use std::path::Path;
 
 use artigraph::asset::synthetic::{Category, generate};
-use artigraph::cloud::{CaptureConfig, GroupingConfig, SurfaceModel, sample_state};
+use artigraph::cloud::{CaptureConfig, SurfaceModel, sample_state};
 use artigraph::device::DeviceChoice;
 use artigraph::eval::evaluate::{ablation_iterations, evaluate_run};
 use artigraph::graph::pose_rng;
-use artigraph::model::dvae::DvaeConfig;
-use artigraph::model::mpnn::MpnnConfig;
 use artigraph::train::run::{
     RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
 };
@@ -27,23 +27,10 @@ fn tiny_config(dir: &Path) -> RunConfig {
         data.valid_fraction = 0.2;
         data.test_fraction = 0.2;
     }
-    c.tokenizer.model = DvaeConfig::new()
-        .with_grouping(GroupingConfig::new().with_num_groups(16).with_group_size(8))
-        .with_encoder_hidden([8, 8, 16])
-        .with_encoder_dim(8)
-        .with_num_tokens(16)
-        .with_token_dim(8)
-        .with_dgcnn_width(4)
-        .with_decoder_dim(8)
-        .with_decoder_mlp_hidden(16)
-        .with_decoder_fold_hidden(8);
+    c.tokenizer.model = common::tiny_tokenizer();
     c.tokenizer.num_epochs = 1;
     c.tokenizer.batch_size = 4;
-    c.gnn.model = MpnnConfig::new()
-        .with_input_dim(8)
-        .with_hidden(16)
-        .with_edge_hidden(16)
-        .with_iterations(1);
+    c.gnn.model = common::tiny_mpnn();
     c.gnn.num_epochs = 2;
     c.gnn.batch_size = 4;
     c

@@ -4,10 +4,8 @@
 mod common;
 
 use artigraph::Decomposer;
-use artigraph::cloud::{CaptureConfig, GroupingConfig, SurfaceModel, forward_kinematics};
+use artigraph::cloud::{CaptureConfig, SurfaceModel, forward_kinematics};
 use artigraph::device::DeviceChoice;
-use artigraph::model::dvae::DvaeConfig;
-use artigraph::model::mpnn::MpnnConfig;
 use artigraph::rl::door_cloud::{ArtiEstimator, DoorGeometry, PerceptionStats, door_object};
 use artigraph::rl::door_env::{DoorConfig, DoorEnv, Setting};
 use artigraph::rl::run::{RlConfig, evaluate_with};
@@ -32,11 +30,7 @@ fn the_door_object_moves_as_the_simulated_door() {
     object.write(dir.path()).unwrap();
     let model = SurfaceModel::load(&dir.path().join("door")).unwrap();
     let o = &model.object;
-    let joint_to = |link: &str| {
-        (0..o.joints().len())
-            .find(|&j| o.joints()[j].child == link)
-            .unwrap()
-    };
+    let joint_to = |link: &str| o.parent_joint(o.link_index(link).unwrap()).unwrap();
     let mut q = vec![0.0; o.joints().len()];
     q[joint_to("link_1")] = hinge;
     q[joint_to("link_2")] = handle;
@@ -58,21 +52,8 @@ fn the_door_object_moves_as_the_simulated_door() {
 fn untrained_decomposer() -> Decomposer {
     let mut c = RunConfig::new();
     c.tokenizer_data.capture = CaptureConfig::new().with_num_points(128).with_oversample(2);
-    c.tokenizer.model = DvaeConfig::new()
-        .with_grouping(GroupingConfig::new().with_num_groups(16).with_group_size(8))
-        .with_encoder_hidden([8, 8, 16])
-        .with_encoder_dim(8)
-        .with_num_tokens(16)
-        .with_token_dim(8)
-        .with_dgcnn_width(4)
-        .with_decoder_dim(8)
-        .with_decoder_mlp_hidden(16)
-        .with_decoder_fold_hidden(8);
-    c.gnn.model = MpnnConfig::new()
-        .with_input_dim(8)
-        .with_hidden(16)
-        .with_edge_hidden(16)
-        .with_iterations(1);
+    c.tokenizer.model = common::tiny_tokenizer();
+    c.gnn.model = common::tiny_mpnn();
     Decomposer::with_initial_weights(c, common::name_table(), &DeviceChoice::Flex.device())
 }
 

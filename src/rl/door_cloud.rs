@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use rand::{SeedableRng, rngs::StdRng};
+use rand::{Rng, RngExt, SeedableRng, rngs::StdRng};
 
 use super::door_env::{
     DoorConfig, HANDLE_HEIGHT, HANDLE_STANDOFF, HINGE_WIDTH, LEVER_HALF, LEVER_LENGTH,
@@ -18,7 +18,6 @@ use crate::asset::synthetic::{Category, Mount, SyntheticObject, boxes, cuboid};
 use crate::cloud::{CaptureConfig, SurfaceModel};
 use crate::decomposer::{Decomposer, PartCloud};
 use crate::error::{Error, Result};
-use rand::{Rng, RngExt};
 
 /// The door's dimensions, metres: the environment's, or a variation of them for the decomposer's training set.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -219,8 +218,8 @@ impl ArtiEstimator {
         };
         let o = &model.object;
         let joint_to = |link: &str| {
-            (0..o.joints().len())
-                .find(|&j| o.joints()[j].child == link)
+            o.link_index(link)
+                .and_then(|l| o.parent_joint(l))
                 .ok_or_else(|| invalid("the door object lost a joint"))
         };
         let part_of = |link: &str| {

@@ -4,8 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use artigraph::asset::synthetic::{Category, generate};
-use artigraph::cloud::SurfaceModel;
+use artigraph::cloud::{GroupingConfig, SurfaceModel};
 use artigraph::graph::NameTable;
+use artigraph::model::dvae::DvaeConfig;
+use artigraph::model::mpnn::MpnnConfig;
 
 /// `../shared/partnet-mobility`, or `None` with a printed reason when this checkout has no such folder.
 pub fn partnet_root() -> Option<PathBuf> {
@@ -64,3 +66,26 @@ pub fn two_part_urdf(joint: &str) -> String {
 pub const GOOD_JOINT: &str = r#"<joint name="joint_0" type="prismatic"><origin xyz="0 0 0"/><axis xyz="0 0 1"/><child link="link_0"/><parent link="link_1"/><limit lower="0" upper="0.5"/></joint>"#;
 
 pub const GOOD_SEMANTICS: &str = "link_0 slider drawer\nlink_1 heavy furniture_body\n";
+
+/// A tokenizer of tiny shapes (16 groups of 8 points, 8-dimensional tokens), for whole runs that train in seconds.
+pub fn tiny_tokenizer() -> DvaeConfig {
+    DvaeConfig::new()
+        .with_grouping(GroupingConfig::new().with_num_groups(16).with_group_size(8))
+        .with_encoder_hidden([8, 8, 16])
+        .with_encoder_dim(8)
+        .with_num_tokens(16)
+        .with_token_dim(8)
+        .with_dgcnn_width(4)
+        .with_decoder_dim(8)
+        .with_decoder_mlp_hidden(16)
+        .with_decoder_fold_hidden(8)
+}
+
+/// The GNN over [`tiny_tokenizer`]'s tokens: hidden 16, one iteration.
+pub fn tiny_mpnn() -> MpnnConfig {
+    MpnnConfig::new()
+        .with_input_dim(8)
+        .with_hidden(16)
+        .with_edge_hidden(16)
+        .with_iterations(1)
+}
