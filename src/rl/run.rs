@@ -548,3 +548,34 @@ pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A resumed run compares its first episodes with the ones it wrote, so progress.json must give back every
+    /// f64 bit for bit. This reward came back one ulp off before serde_json's `float_roundtrip`.
+    #[test]
+    fn progress_json_round_trips_every_bit() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("progress.json");
+        let progress = Progress {
+            episodes: [0.000_120_336_727_271_131_81, 1.0 / 3.0, 5e-324, 0.1 + 0.2]
+                .into_iter()
+                .map(|reward| EpisodeRecord {
+                    reward,
+                    success: false,
+                    seconds: reward * 7.0,
+                })
+                .collect(),
+            env_steps: 3,
+            updates: 1,
+        };
+        write_json(&path, &progress).unwrap();
+        let back: Progress = read_json(&path).unwrap();
+        for (a, b) in progress.episodes.iter().zip(&back.episodes) {
+            assert_eq!(a.reward.to_bits(), b.reward.to_bits());
+            assert_eq!(a.seconds.to_bits(), b.seconds.to_bits());
+        }
+    }
+}
