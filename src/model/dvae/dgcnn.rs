@@ -33,18 +33,33 @@ impl EdgeConv {
         batch: usize,
         k: usize,
     ) -> Tensor<2> {
-        let [rows, c] = x.dims();
+        let rows = x.dims()[0];
         let g = rows / batch;
-        let x_j = x.clone().select(0, neighbours).reshape([rows, k, c]); // [rows, k, C]
-        let x_i = x.unsqueeze_dim::<3>(1).expand([rows, k, c]); // [rows, k, C]
-        let edge = Tensor::cat(vec![x_j - x_i.clone(), x_i], 2).reshape([rows * k, 2 * c]);
-        let h = self.linear.forward(edge); // [rows·k, out]
+        let h = self.edge_features(x, neighbours, k); // [rows·k, out]
         let out = h.dims()[1];
         let h = group_norm_rows(&self.norm, h.reshape([batch, g * k, out])); // [batch, G·k, out]
         leaky_relu(h, 0.2)
             .reshape([rows, k, out])
             .max_dim(1)
             .squeeze_dim(1) // [rows, out]
+    }
+
+    /// The Linear over [x_j − x_i, x_i] for every centre i and neighbour j, as x_j·W_d + x_i·(W_c − W_d): both
+    /// products are taken once per centre, then gathered, instead of once per (centre, neighbour) pair. The same
+    /// math with 1/(2k) of the multiply-adds, and the [rows·k, 2·C] concatenation is never built. W_d and W_c are
+    /// the one Linear's weights, split by rows.
+    ///
+    /// # Shapes
+    /// `x`: [rows, C]; `neighbours`: [rows · k]; returns [rows · k, out].
+    fn edge_features(&self, x: Tensor<2>, neighbours: Tensor<1, Int>, k: usize) -> Tensor<2> {
+        let [rows, c] = x.dims();
+        let weight = self.linear.weight.val(); // [2C, out]
+        let out = weight.dims()[1];
+        let w_difference = weight.clone().narrow(0, 0, c);
+        let w_centre = weight.narrow(0, c, c) - w_difference.clone();
+        let neighbour = x.clone().matmul(w_difference).select(0, neighbours); // [rows·k, out]
+        let centre = x.matmul(w_centre).reshape([rows, 1, out]);
+        (neighbour.reshape([rows, k, out]) + centre).reshape([rows * k, out])
     }
 }
 
@@ -98,5 +113,35 @@ impl Dgcnn {
             group_norm_rows(&self.output_norm, f.reshape([batch, g, out])),
             0.2,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    #[test]
+    fn the_factored_edge_features_are_the_concatenated_linear() {
+        let device = crate::device::DeviceChoice::Ndarray.device();
+        let conv = EdgeConv::new(5, 8, &device);
+        let (rows, k, c) = (6, 3, 5);
+        let x = Tensor::<2>::random([rows, c], Distribution::Normal(0.0, 1.0), &device);
+        let neighbours = Tensor::<1, Int>::from_ints(
+            [0, 2, 5, 1, 0, 3, 2, 4, 1, 3, 5, 0, 4, 4, 2, 5, 1, 3],
+            &device,
+        );
+        let factored = conv.edge_features(x.clone(), neighbours.clone(), k);
+        let x_j = x.clone().select(0, neighbours).reshape([rows, k, c]);
+        let x_i = x.unsqueeze_dim::<3>(1).expand([rows, k, c]);
+        let concatenated = conv
+            .linear
+            .forward(Tensor::cat(vec![x_j - x_i.clone(), x_i], 2).reshape([rows * k, 2 * c]));
+        let a: Vec<f32> = factored.into_data().try_to_vec_as().unwrap();
+        let b: Vec<f32> = concatenated.into_data().try_to_vec_as().unwrap();
+        assert_eq!(a.len(), rows * k * 8);
+        for (a, b) in a.iter().zip(&b) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
     }
 }

@@ -38,12 +38,68 @@ impl GroupEncoder {
         let f = relu(batch_norm_rows(&self.first_bn, self.first.forward(f))); // [rows·M, h1]
         let f = self.second.forward(f); // [rows·M, h2]
         let h2 = f.dims()[1];
-        let f = f.reshape([rows, m, h2]);
-        let global = f.clone().max_dim(1).expand([rows, m, h2]); // [rows, M, h2]
-        let f = Tensor::cat(vec![global, f], 2).reshape([rows * m, 2 * h2]);
-        let f = relu(batch_norm_rows(&self.third_bn, self.third.forward(f))); // [rows·M, h3]
+        let global = f
+            .clone()
+            .reshape([rows, m, h2])
+            .max_dim(1)
+            .reshape([rows, h2]); // [rows, h2]
+        let f = relu(batch_norm_rows(
+            &self.third_bn,
+            self.third_layer(global, f, m),
+        )); // [rows·M, h3]
         let f = self.fourth.forward(f); // [rows·M, encoder_dim]
         let dim = f.dims()[1];
         f.reshape([rows, m, dim]).max_dim(1).squeeze_dim(1) // [rows, encoder_dim]
+    }
+
+    /// The third Linear over [global, f_p] for every point p of a group, as global·W_g + f_p·W_f + b: the
+    /// global feature's product is taken once per group, not once per point, and the [rows·M, 2·h2]
+    /// concatenation is never built. The same math with about half the layer's multiply-adds; the weights are
+    /// the one Linear's, split by rows.
+    ///
+    /// # Shapes
+    /// `global`: [rows, h2]; `f`: [rows·M, h2]; returns [rows·M, h3].
+    fn third_layer(&self, global: Tensor<2>, f: Tensor<2>, m: usize) -> Tensor<2> {
+        let [rows, h2] = global.dims();
+        let weight = self.third.weight.val(); // [2·h2, h3]
+        let h3 = weight.dims()[1];
+        let w_global = weight.clone().narrow(0, 0, h2);
+        let w_point = weight.narrow(0, h2, h2);
+        let mut per_group = global.matmul(w_global); // [rows, h3]
+        if let Some(bias) = &self.third.bias {
+            per_group = per_group + bias.val().reshape([1, h3]);
+        }
+        let per_point = f.matmul(w_point).reshape([rows, m, h3]);
+        (per_point + per_group.reshape([rows, 1, h3])).reshape([rows * m, h3])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    #[test]
+    fn the_factored_third_layer_is_the_concatenated_linear() {
+        let device = crate::device::DeviceChoice::Ndarray.device();
+        let encoder = GroupEncoder::new([4, 6, 5], 3, &device);
+        let (rows, m, h2) = (3, 7, 6);
+        let f = Tensor::<2>::random([rows * m, h2], Distribution::Normal(0.0, 1.0), &device);
+        let global = f
+            .clone()
+            .reshape([rows, m, h2])
+            .max_dim(1)
+            .reshape([rows, h2]);
+        let factored = encoder.third_layer(global.clone(), f.clone(), m);
+        let expanded = global.reshape([rows, 1, h2]).expand([rows, m, h2]);
+        let concatenated = encoder.third.forward(
+            Tensor::cat(vec![expanded, f.reshape([rows, m, h2])], 2).reshape([rows * m, 2 * h2]),
+        );
+        let a: Vec<f32> = factored.into_data().try_to_vec_as().unwrap();
+        let b: Vec<f32> = concatenated.into_data().try_to_vec_as().unwrap();
+        assert_eq!(a.len(), rows * m * 5);
+        for (a, b) in a.iter().zip(&b) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
     }
 }
