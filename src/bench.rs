@@ -67,6 +67,13 @@ fn time(repeats: Repeats, mut f: impl FnMut()) -> f64 {
     start.elapsed().as_secs_f64() / repeats.timed.max(1) as f64
 }
 
+/// `configs/dvae_paper.json`'s tokenizer: Point-BERT's widths, 8192 tokens of 768.
+pub fn paper_dvae() -> DvaeConfig {
+    let run: RunConfig = serde_json::from_str(include_str!("../configs/dvae_paper.json"))
+        .expect("configs/dvae_paper.json is checked by a test");
+    run.tokenizer.model
+}
+
 /// The paper's network at the peer's shapes: ψ of 768, hidden 256, language 384, GINE's sum, no geometry.
 pub fn paper_mpnn(iterations: usize) -> MpnnConfig {
     MpnnConfig::new()
@@ -170,8 +177,14 @@ fn grouped_clouds(count: usize, config: &DvaeConfig) -> Vec<GroupedCloud> {
         .collect()
 }
 
-/// dvae_train: one optimiser step on 32 clouds of 1024 points, the default tokenizer config.
-pub fn dvae_train(choice: DeviceChoice, config: &DvaeConfig, repeats: Repeats) -> BenchResult {
+/// dvae_train: one optimiser step on 32 clouds of 1024 points at `config`'s sizes; `label` names the config in
+/// the case ("dvae_train (paper)"), none for the default one.
+pub fn dvae_train(
+    choice: DeviceChoice,
+    config: &DvaeConfig,
+    label: Option<&str>,
+    repeats: Repeats,
+) -> BenchResult {
     let device = choice.device().autodiff();
     let clouds = grouped_clouds(32, config);
     let input = grouped_tensors(&clouds, &device);
@@ -184,7 +197,10 @@ pub fn dvae_train(choice: DeviceChoice, config: &DvaeConfig, repeats: Repeats) -
         model = optim.step(1e-3, model.clone(), grads);
     });
     BenchResult {
-        case: "dvae_train".into(),
+        case: match label {
+            Some(label) => format!("dvae_train ({label})"),
+            None => "dvae_train".into(),
+        },
         device: format!("{choice:?}").to_lowercase(),
         shape: format!(
             "{} clouds x 1024 points, {} x {} groups, {} tokens of {}",
@@ -238,16 +254,7 @@ pub fn decompose(
     let device = choice.device();
     let mut config = RunConfig::new();
     if paper {
-        config.tokenizer.model = DvaeConfig::new()
-            .with_encoder_hidden([128, 256, 512])
-            .with_encoder_dim(256)
-            .with_num_tokens(8192)
-            .with_token_dim(768)
-            .with_dgcnn_width(128)
-            .with_decoder_dim(256)
-            .with_decoder_mlp_hidden(1024)
-            .with_decoder_fold_hidden(512)
-            .with_point_scale(1.0);
+        config.tokenizer.model = paper_dvae();
         config.gnn.model = config.gnn.model.clone().with_input_dim(768);
     }
     let names = NameTable::load(std::path::Path::new(&config.parts_data.name_table))?;
@@ -357,7 +364,15 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool, cases: &[String]) -> Vec<B
             results.push(mpnn_infer(choice, repeats));
         }
         if wanted("dvae_train") {
-            results.push(dvae_train(choice, &dvae, repeats));
+            results.push(dvae_train(choice, &dvae, None, repeats));
+            // Seconds a step at Point-BERT's sizes: a few repetitions say enough.
+            if !quick {
+                let few = Repeats {
+                    warmup: 1,
+                    timed: 3,
+                };
+                results.push(dvae_train(choice, &paper_dvae(), Some("paper"), few));
+            }
         }
         if wanted("decompose") {
             for paper in [false, true] {

@@ -34,6 +34,11 @@ fn the_paper_configs_have_the_authors_sizes() {
         assert_eq!(paper.tokenizer_data.poses_per_instance, 10);
     }
     assert_eq!(config("paper.json").parts_data.poses_per_instance, 100);
+    // The benchmark's paper tokenizer is that file's.
+    assert_eq!(
+        artigraph::bench::paper_dvae().to_string(),
+        config("dvae_paper.json").tokenizer.model.to_string()
+    );
 }
 
 #[test]

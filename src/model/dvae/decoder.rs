@@ -60,7 +60,7 @@ impl FoldingDecoder {
     /// # Shapes
     /// `features`: [rows, C]; returns (coarse [rows, M/4, 3], fine [rows, M, 3]), both relative to group centres.
     pub fn forward(&self, features: Tensor<2>) -> (Tensor<3>, Tensor<3>) {
-        let [rows, c] = features.dims();
+        let rows = features.dims()[0];
         let (mc, fine_n) = (self.num_coarse, 4 * self.num_coarse);
         let mut h = features.clone();
         for (i, layer) in self.mlp.iter().enumerate() {
@@ -80,18 +80,11 @@ impl FoldingDecoder {
             TensorData::new(vec![-g, -g, -g, g, g, -g, g, g], [4, 2]),
             &features.device(),
         );
-        let seed = grid
-            .reshape([1, 1, 4, 2])
-            .expand([rows, mc, 4, 2])
-            .reshape([rows, fine_n, 2]);
-        let global = features
-            .clone()
-            .unsqueeze_dim::<3>(1)
-            .expand([rows, fine_n, c]);
-        let mut f = Tensor::cat(vec![global, seed.clone(), centre.clone()], 2)
-            .reshape([rows * fine_n, c + 5]);
+        let mut f = self.fold_first_layer(features.clone(), grid.clone(), coarse.clone());
         for (i, layer) in self.fold.iter().enumerate() {
-            f = layer.forward(f);
+            if i > 0 {
+                f = layer.forward(f);
+            }
             if let Some(bn) = self.fold_bn.get(i) {
                 f = relu(batch_norm_rows(bn, f));
             }
@@ -103,7 +96,7 @@ impl FoldingDecoder {
                 .forward(features)
                 .reshape([rows, mc, 1, 6])
                 .expand([rows, mc, 4, 6]);
-            let seed = seed.reshape([rows, mc, 4, 2]);
+            let seed = grid.reshape([1, 1, 4, 2]).expand([rows, mc, 4, 2]);
             let along = |k: usize| {
                 a.clone().narrow(3, 3 * k, 3)
                     * seed.clone().narrow(3, k, 1).expand([rows, mc, 4, 3])
@@ -111,5 +104,96 @@ impl FoldingDecoder {
             fine = fine + (along(0) + along(1)).reshape([rows, fine_n, 3]);
         }
         (coarse, fine)
+    }
+
+    /// The folding MLP's first Linear over [global, seed_s, coarse_p] for every fine point (coarse point p, grid
+    /// seed s), as global·W_g + seed_s·W_s + coarse_p·W_c + b: each term taken once per group, per seed or per
+    /// coarse point, then broadcast, instead of once per fine point over an M-row concatenation. The same math;
+    /// at Point-BERT's sizes (256 + 5 → 512 over 32 fine points per group) it is about 1/30 of the layer's
+    /// multiply-adds. The weights are the one Linear's, split by rows.
+    ///
+    /// # Shapes
+    /// `features`: [rows, C]; `grid`: [4, 2]; `coarse`: [rows, M/4, 3]; returns [rows · M, fold_hidden].
+    fn fold_first_layer(
+        &self,
+        features: Tensor<2>,
+        grid: Tensor<2>,
+        coarse: Tensor<3>,
+    ) -> Tensor<2> {
+        let [rows, c] = features.dims();
+        let mc = coarse.dims()[1];
+        let layer = &self.fold[0];
+        let weight = layer.weight.val(); // [C + 5, fold_hidden]
+        let hidden = weight.dims()[1];
+        let w_global = weight.clone().narrow(0, 0, c);
+        let w_seed = weight.clone().narrow(0, c, 2);
+        let w_coarse = weight.narrow(0, c + 2, 3);
+        let mut per_group = features.matmul(w_global); // [rows, hidden]
+        if let Some(bias) = &layer.bias {
+            per_group = per_group + bias.val().reshape([1, hidden]);
+        }
+        let per_seed = grid.matmul(w_seed).reshape([1, 1, 4, hidden]);
+        let per_coarse = coarse.reshape([rows * mc, 3]).matmul(w_coarse);
+        let per_point =
+            per_coarse.reshape([rows, mc, 1, hidden]) + per_group.reshape([rows, 1, 1, hidden]);
+        (per_point.expand([rows, mc, 4, hidden]) + per_seed).reshape([rows * mc * 4, hidden])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    #[test]
+    fn the_factored_fold_layer_is_the_concatenated_linear() {
+        let device = crate::device::DeviceChoice::Ndarray.device().autodiff();
+        let decoder = FoldingDecoder::new(6, 8, 7, 8, 10.0, false, &device);
+        let (rows, mc, c) = (3, 2, 6);
+        let features =
+            Tensor::<2>::random([rows, c], Distribution::Normal(0.0, 1.0), &device).require_grad();
+        let coarse = Tensor::<3>::random([rows, mc, 3], Distribution::Normal(0.0, 1.0), &device)
+            .require_grad();
+        let grid = Tensor::<2>::random([4, 2], Distribution::Normal(0.0, 1.0), &device);
+        let factored = decoder.fold_first_layer(features.clone(), grid.clone(), coarse.clone());
+        // The concatenation as it was built: fine point p·4 + s holds [global, seed_s, coarse_p].
+        let global = features
+            .clone()
+            .unsqueeze_dim::<3>(1)
+            .expand([rows, mc * 4, c]);
+        let seed = grid
+            .reshape([1, 1, 4, 2])
+            .expand([rows, mc, 4, 2])
+            .reshape([rows, mc * 4, 2]);
+        let centre = coarse
+            .clone()
+            .unsqueeze_dim::<4>(2)
+            .expand([rows, mc, 4, 3])
+            .reshape([rows, mc * 4, 3]);
+        let concatenated = decoder.fold[0]
+            .forward(Tensor::cat(vec![global, seed, centre], 2).reshape([rows * mc * 4, c + 5]));
+        let values = |t: Tensor<2>| -> Vec<f32> { t.into_data().try_to_vec_as().unwrap() };
+        let (a, b) = (values(factored.clone()), values(concatenated.clone()));
+        assert_eq!(a.len(), rows * mc * 4 * 7);
+        for (a, b) in a.iter().zip(&b) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+        // Backward through the broadcasts reaches the inputs with the same gradients.
+        let grads_a = factored.powi_scalar(2).sum().backward();
+        let grads_b = concatenated.powi_scalar(2).sum().backward();
+        for (x, y) in [
+            (
+                features.grad(&grads_a).unwrap(),
+                features.grad(&grads_b).unwrap(),
+            ),
+            (
+                coarse.grad(&grads_a).unwrap().reshape([rows * mc, 3]),
+                coarse.grad(&grads_b).unwrap().reshape([rows * mc, 3]),
+            ),
+        ] {
+            for (a, b) in values(x).iter().zip(&values(y)) {
+                assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+            }
+        }
     }
 }
