@@ -136,10 +136,6 @@ mod tests {
             vec![x.clone().select(0, i), x.select(0, j), e, g],
             1,
         ));
-        let a: Vec<f32> = factored.into_data().try_to_vec_as().unwrap();
-        let b: Vec<f32> = concatenated.into_data().try_to_vec_as().unwrap();
-        for (a, b) in a.iter().zip(&b) {
-            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
-        }
+        crate::model::assert_close(factored, concatenated, 1e-5);
     }
 }

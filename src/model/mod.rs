@@ -9,3 +9,19 @@ pub mod loss;
 pub mod mpnn;
 pub mod norm;
 pub mod pooling;
+
+/// Asserts that two tensors hold the same shape and values within `tolerance`: the unit tests' check that a
+/// rewritten layer computes what the plain one does.
+#[cfg(test)]
+pub(crate) fn assert_close<const D: usize>(
+    a: burn::prelude::Tensor<D>,
+    b: burn::prelude::Tensor<D>,
+    tolerance: f32,
+) {
+    assert_eq!(a.dims(), b.dims());
+    let a: Vec<f32> = a.into_data().try_to_vec_as().unwrap();
+    let b: Vec<f32> = b.into_data().try_to_vec_as().unwrap();
+    for (a, b) in a.iter().zip(&b) {
+        assert!((a - b).abs() < tolerance, "{a} vs {b}");
+    }
+}

@@ -58,11 +58,7 @@ mod tests {
     use burn::tensor::Distribution;
 
     fn close(a: Tensor<2>, b: Tensor<2>) {
-        let a: Vec<f32> = a.into_data().try_to_vec_as().unwrap();
-        let b: Vec<f32> = b.into_data().try_to_vec_as().unwrap();
-        for (a, b) in a.iter().zip(&b) {
-            assert!((a - b).abs() < 1e-4, "{a} vs {b}");
-        }
+        crate::model::assert_close(a, b, 1e-4);
     }
 
     #[test]

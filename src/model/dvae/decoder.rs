@@ -143,6 +143,7 @@ impl FoldingDecoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::assert_close;
     use burn::tensor::Distribution;
 
     #[test]
@@ -172,12 +173,8 @@ mod tests {
             .reshape([rows, mc * 4, 3]);
         let concatenated = decoder.fold[0]
             .forward(Tensor::cat(vec![global, seed, centre], 2).reshape([rows * mc * 4, c + 5]));
-        let values = |t: Tensor<2>| -> Vec<f32> { t.into_data().try_to_vec_as().unwrap() };
-        let (a, b) = (values(factored.clone()), values(concatenated.clone()));
-        assert_eq!(a.len(), rows * mc * 4 * 7);
-        for (a, b) in a.iter().zip(&b) {
-            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
-        }
+        assert_eq!(factored.dims(), [rows * mc * 4, 7]);
+        assert_close(factored.clone(), concatenated.clone(), 1e-5);
         // Backward through the broadcasts reaches the inputs with the same gradients.
         let grads_a = factored.powi_scalar(2).sum().backward();
         let grads_b = concatenated.powi_scalar(2).sum().backward();
@@ -191,9 +188,7 @@ mod tests {
                 coarse.grad(&grads_b).unwrap().reshape([rows * mc, 3]),
             ),
         ] {
-            for (a, b) in values(x).iter().zip(&values(y)) {
-                assert!((a - b).abs() < 1e-4, "{a} vs {b}");
-            }
+            assert_close(x, y, 1e-4);
         }
     }
 }

@@ -137,11 +137,7 @@ mod tests {
         let concatenated = conv
             .linear
             .forward(Tensor::cat(vec![x_j - x_i.clone(), x_i], 2).reshape([rows * k, 2 * c]));
-        let a: Vec<f32> = factored.into_data().try_to_vec_as().unwrap();
-        let b: Vec<f32> = concatenated.into_data().try_to_vec_as().unwrap();
-        assert_eq!(a.len(), rows * k * 8);
-        for (a, b) in a.iter().zip(&b) {
-            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
-        }
+        assert_eq!(factored.dims(), [rows * k, 8]);
+        crate::model::assert_close(factored, concatenated, 1e-5);
     }
 }

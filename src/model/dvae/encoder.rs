@@ -95,11 +95,7 @@ mod tests {
         let concatenated = encoder.third.forward(
             Tensor::cat(vec![expanded, f.reshape([rows, m, h2])], 2).reshape([rows * m, 2 * h2]),
         );
-        let a: Vec<f32> = factored.into_data().try_to_vec_as().unwrap();
-        let b: Vec<f32> = concatenated.into_data().try_to_vec_as().unwrap();
-        assert_eq!(a.len(), rows * m * 5);
-        for (a, b) in a.iter().zip(&b) {
-            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
-        }
+        assert_eq!(factored.dims(), [rows * m, 5]);
+        crate::model::assert_close(factored, concatenated, 1e-5);
     }
 }
