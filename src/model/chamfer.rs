@@ -24,13 +24,70 @@ pub fn pairwise_sq_distances(a: Tensor<3>, b: Tensor<3>) -> Tensor<3> {
 
 /// For each point of `a` the squared distance to its nearest point of `b`, and the same from `b` to `a`.
 ///
+/// Which point is nearest needs no gradient, so it is found on the host; the distances to those points are then
+/// taken on the device from the gathered points, as explicit differences. The gradient is the minimum's: it
+/// reaches each point and its nearest one only. The [batch, P, Q] distance tensors, and their backward, are never
+/// built.
+///
 /// # Shapes
 /// `a`: [batch, P, 3], `b`: [batch, Q, 3]; returns ([batch, P], [batch, Q]).
 pub fn nearest_sq_distances(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
-    let d = pairwise_sq_distances(a, b);
-    let a_to_b = d.clone().min_dim(2).squeeze_dim(2);
-    let b_to_a = d.min_dim(1).squeeze_dim(1);
-    (a_to_b, b_to_a)
+    let [batch, p, dims] = a.dims();
+    let q = b.dims()[1];
+    let device = a.device();
+    if p == 0 || q == 0 {
+        // Nothing to be near: every point of the other set is infinitely far, and nothing panics.
+        let far = |n: usize| Tensor::full([batch, n], f32::INFINITY, &device);
+        return (far(p), far(q));
+    }
+    let host =
+        |t: &Tensor<3>| -> Vec<f32> { t.clone().into_data().try_to_vec_as().unwrap_or_default() };
+    let (a_to_b, b_to_a) = nearest_rows(&host(&a), &host(&b), [batch, p, q, dims]);
+    let rows =
+        |r: Vec<i64>| Tensor::<1, Int>::from_data(TensorData::new(r.clone(), [r.len()]), &device);
+    let a = a.reshape([batch * p, dims]);
+    let b = b.reshape([batch * q, dims]);
+    let sq = |x: Tensor<2>, y: Tensor<2>| (x - y).powi_scalar(2).sum_dim(1);
+    let ab = sq(a.clone(), b.clone().select(0, rows(a_to_b)));
+    let ba = sq(b, a.select(0, rows(b_to_a)));
+    (ab.reshape([batch, p]), ba.reshape([batch, q]))
+}
+
+/// The row of each point's nearest point in the other set, both ways, over flat [batch · P, dims] and
+/// [batch · Q, dims] buffers: (for each row of `a`, a row of `b`; for each row of `b`, a row of `a`). Ties go to
+/// the first. Clouds run in parallel.
+fn nearest_rows(a: &[f32], b: &[f32], [batch, p, q, dims]: [usize; 4]) -> (Vec<i64>, Vec<i64>) {
+    use rayon::prelude::*;
+    let per_cloud: Vec<(Vec<i64>, Vec<i64>)> = (0..batch)
+        .into_par_iter()
+        .map(|k| {
+            let xs = &a[k * p * dims..(k + 1) * p * dims];
+            let ys = &b[k * q * dims..(k + 1) * q * dims];
+            let mut best_ab = vec![(f32::INFINITY, 0usize); p];
+            let mut best_ba = vec![(f32::INFINITY, 0usize); q];
+            for (i, (x, best_x)) in xs.chunks_exact(dims).zip(&mut best_ab).enumerate() {
+                for (j, (y, best_y)) in ys.chunks_exact(dims).zip(&mut best_ba).enumerate() {
+                    let d: f32 = x.iter().zip(y).map(|(u, v)| (u - v) * (u - v)).sum();
+                    if d < best_x.0 {
+                        *best_x = (d, j);
+                    }
+                    if d < best_y.0 {
+                        *best_y = (d, i);
+                    }
+                }
+            }
+            (
+                best_ab.iter().map(|&(_, j)| (k * q + j) as i64).collect(),
+                best_ba.iter().map(|&(_, i)| (k * p + i) as i64).collect(),
+            )
+        })
+        .collect();
+    let (mut ab, mut ba) = (Vec::with_capacity(batch * p), Vec::with_capacity(batch * q));
+    for (x, y) in per_cloud {
+        ab.extend(x);
+        ba.extend(y);
+    }
+    (ab, ba)
 }
 
 /// Chamfer-L1 as Point-BERT defines it: the mean of the two directions' mean Euclidean nearest distances.
@@ -52,4 +109,49 @@ pub fn chamfer_l1(a: Tensor<3>, b: Tensor<3>) -> Tensor<1> {
 pub fn chamfer_l2(a: Tensor<3>, b: Tensor<3>) -> Tensor<1> {
     let (ab, ba) = nearest_sq_distances(a, b);
     ab.mean_dim(1).squeeze_dim(1) + ba.mean_dim(1).squeeze_dim(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    /// The reference form: the minima of the whole [batch, P, Q] distance tensor.
+    fn nearest_by_minimum(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
+        let d = pairwise_sq_distances(a, b);
+        (
+            d.clone().min_dim(2).squeeze_dim(2),
+            d.min_dim(1).squeeze_dim(1),
+        )
+    }
+
+    #[test]
+    fn host_nearest_points_give_the_minimum_and_its_gradient() {
+        let device = crate::device::DeviceChoice::Ndarray.device().autodiff();
+        let a =
+            Tensor::<3>::random([3, 5, 3], Distribution::Normal(0.0, 1.0), &device).require_grad();
+        let b =
+            Tensor::<3>::random([3, 7, 3], Distribution::Normal(0.0, 1.0), &device).require_grad();
+        let (ab, ba) = nearest_sq_distances(a.clone(), b.clone());
+        let (ab_ref, ba_ref) = nearest_by_minimum(a.clone(), b.clone());
+        crate::model::assert_close(ab.clone(), ab_ref.clone(), 1e-5);
+        crate::model::assert_close(ba.clone(), ba_ref.clone(), 1e-5);
+        // Weighted so that the two directions' gradients do not cancel into a match by accident.
+        let grads = (ab.sum() + ba.sum() * 3.0).backward();
+        let grads_ref = (ab_ref.sum() + ba_ref.sum() * 3.0).backward();
+        for x in [&a, &b] {
+            crate::model::assert_close(x.grad(&grads).unwrap(), x.grad(&grads_ref).unwrap(), 1e-5);
+        }
+    }
+
+    #[test]
+    fn against_an_empty_set_every_point_is_infinitely_far() {
+        let device = crate::device::DeviceChoice::Ndarray.device();
+        let a = Tensor::<3>::zeros([2, 0, 3], &device);
+        let b = Tensor::<3>::ones([2, 4, 3], &device);
+        let (ab, ba) = nearest_sq_distances(a, b);
+        assert_eq!((ab.dims(), ba.dims()), ([2, 0], [2, 4]));
+        let ba: Vec<f32> = ba.into_data().try_to_vec_as().unwrap();
+        assert!(ba.iter().all(|d| d.is_infinite()));
+    }
 }
