@@ -2,6 +2,8 @@
 
 use burn::prelude::*;
 
+use crate::cloud::knn;
+
 /// Squared distances between every point of `a` and every point of `b`.
 ///
 /// # Shapes
@@ -42,9 +44,11 @@ pub fn nearest_sq_distances(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>
     }
     let host =
         |t: &Tensor<3>| -> Vec<f32> { t.clone().into_data().try_to_vec_as().unwrap_or_default() };
-    let (a_to_b, b_to_a) = nearest_rows(&host(&a), &host(&b), [batch, p, q, dims]);
-    let rows =
-        |r: Vec<i64>| Tensor::<1, Int>::from_data(TensorData::new(r.clone(), [r.len()]), &device);
+    let (a_to_b, b_to_a) = nearest_rows(&host(&a), &host(&b), [batch, p, q]);
+    let rows = |r: Vec<i64>| {
+        let n = r.len();
+        Tensor::<1, Int>::from_data(TensorData::new(r, [n]), &device)
+    };
     let a = a.reshape([batch * p, dims]);
     let b = b.reshape([batch * q, dims]);
     let sq = |x: Tensor<2>, y: Tensor<2>| (x - y).powi_scalar(2).sum_dim(1);
@@ -53,41 +57,29 @@ pub fn nearest_sq_distances(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>
     (ab.reshape([batch, p]), ba.reshape([batch, q]))
 }
 
-/// The row of each point's nearest point in the other set, both ways, over flat [batch · P, dims] and
-/// [batch · Q, dims] buffers: (for each row of `a`, a row of `b`; for each row of `b`, a row of `a`). Ties go to
-/// the first. Clouds run in parallel.
-fn nearest_rows(a: &[f32], b: &[f32], [batch, p, q, dims]: [usize; 4]) -> (Vec<i64>, Vec<i64>) {
+/// The row of each point's nearest point in the other set, both ways, over flat [batch · P, 3] and [batch · Q, 3]
+/// buffers: (for each row of `a`, a row of `b`; for each row of `b`, a row of `a`), by the grouping's own
+/// [`knn`] (ties to the lower index). Clouds run in parallel.
+fn nearest_rows(a: &[f32], b: &[f32], [batch, p, q]: [usize; 3]) -> (Vec<i64>, Vec<i64>) {
     use rayon::prelude::*;
-    let per_cloud: Vec<(Vec<i64>, Vec<i64>)> = (0..batch)
+    let points = |flat: &[f32]| -> Vec<[f32; 3]> {
+        flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+    };
+    let (a, b) = (points(a), points(b));
+    let (ab, ba): (Vec<Vec<i64>>, Vec<Vec<i64>>) = (0..batch)
         .into_par_iter()
         .map(|k| {
-            let xs = &a[k * p * dims..(k + 1) * p * dims];
-            let ys = &b[k * q * dims..(k + 1) * q * dims];
-            let mut best_ab = vec![(f32::INFINITY, 0usize); p];
-            let mut best_ba = vec![(f32::INFINITY, 0usize); q];
-            for (i, (x, best_x)) in xs.chunks_exact(dims).zip(&mut best_ab).enumerate() {
-                for (j, (y, best_y)) in ys.chunks_exact(dims).zip(&mut best_ba).enumerate() {
-                    let d: f32 = x.iter().zip(y).map(|(u, v)| (u - v) * (u - v)).sum();
-                    if d < best_x.0 {
-                        *best_x = (d, j);
-                    }
-                    if d < best_y.0 {
-                        *best_y = (d, i);
-                    }
-                }
-            }
-            (
-                best_ab.iter().map(|&(_, j)| (k * q + j) as i64).collect(),
-                best_ba.iter().map(|&(_, i)| (k * p + i) as i64).collect(),
-            )
+            let (xs, ys) = (&a[k * p..(k + 1) * p], &b[k * q..(k + 1) * q]);
+            let rows = |nearest: Vec<u32>, first: usize| -> Vec<i64> {
+                nearest
+                    .into_iter()
+                    .map(|j| (first + j as usize) as i64)
+                    .collect()
+            };
+            (rows(knn(xs, ys, 1), k * q), rows(knn(ys, xs, 1), k * p))
         })
-        .collect();
-    let (mut ab, mut ba) = (Vec::with_capacity(batch * p), Vec::with_capacity(batch * q));
-    for (x, y) in per_cloud {
-        ab.extend(x);
-        ba.extend(y);
-    }
-    (ab, ba)
+        .unzip();
+    (ab.concat(), ba.concat())
 }
 
 /// Chamfer-L1 as Point-BERT defines it: the mean of the two directions' mean Euclidean nearest distances.

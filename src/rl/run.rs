@@ -573,6 +573,7 @@ mod tests {
         };
         write_json(&path, &progress).unwrap();
         let back: Progress = read_json(&path).unwrap();
+        assert_eq!(back.episodes.len(), progress.episodes.len());
         for (a, b) in progress.episodes.iter().zip(&back.episodes) {
             assert_eq!(a.reward.to_bits(), b.reward.to_bits());
             assert_eq!(a.seconds.to_bits(), b.seconds.to_bits());
