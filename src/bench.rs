@@ -117,12 +117,15 @@ pub fn mpnn_train(choice: DeviceChoice, iterations: usize, repeats: Repeats) -> 
         Distribution::Normal(0.0, 1.0),
         &device,
     );
-    let mut model = paper_mpnn(iterations).init(&device);
+    // Moved into each step, as the Learner does: a clone kept the old weights alive, so the optimiser copied every
+    // parameter where it would update it in place.
+    let mut model = Some(paper_mpnn(iterations).init(&device));
     let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
     let seconds = time(repeats, || {
-        let loss = stand_in_loss(&model, &psi, &edges);
-        let grads = GradientsParams::from_grads(loss.backward(), &model);
-        model = optim.step(1e-3, model.clone(), grads);
+        let m = model.take().expect("every step puts the model back");
+        let loss = stand_in_loss(&m, &psi, &edges);
+        let grads = GradientsParams::from_grads(loss.backward(), &m);
+        model = Some(optim.step(1e-3, m, grads));
     });
     BenchResult {
         case: format!("mpnn_train T={iterations}"),
@@ -188,13 +191,14 @@ pub fn dvae_train(
     let device = choice.device().autodiff();
     let clouds = grouped_clouds(32, config);
     let input = grouped_tensors(&clouds, &device);
-    let mut model = config.init(&device);
+    let mut model = Some(config.init(&device));
     let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
     let seconds = time(repeats, || {
-        let out = model.forward(&input, 1.0, false);
-        let loss = model.loss(&input, &out, 0.1).total;
-        let grads = GradientsParams::from_grads(loss.backward(), &model);
-        model = optim.step(1e-3, model.clone(), grads);
+        let m = model.take().expect("every step puts the model back");
+        let out = m.forward(&input, 1.0, false);
+        let loss = m.loss(&input, &out, 0.1).total;
+        let grads = GradientsParams::from_grads(loss.backward(), &m);
+        model = Some(optim.step(1e-3, m, grads));
     });
     BenchResult {
         case: match label {
