@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use artigraph::atomic::write_atomic;
 use artigraph::bench::{CASES, markdown, run_all};
-use artigraph::device::{DeviceChoice, on_pool};
+use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use clap::Parser;
 
 #[derive(Debug, Parser)]
@@ -35,6 +35,7 @@ struct Args {
 }
 
 fn main() -> Result<()> {
+    keep_freed_memory();
     let args = Args::parse();
     let results = match args.threads {
         Some(0) => run_all(&args.device, args.quick, &args.case),

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use artigraph::atomic::write_atomic;
-use artigraph::device::{DeviceChoice, on_pool};
+use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use artigraph::eval::evaluate::{ablation_iterations, evaluate_data, evaluate_run};
 use artigraph::eval::report::{rows_json, table1_markdown};
 use artigraph::eval::table3::{Table3Config, ablation_categories, table3_markdown};
@@ -63,6 +63,7 @@ struct Args {
 }
 
 fn main() -> Result<()> {
+    keep_freed_memory();
     let args = Args::parse();
     // Tensor ops run on a rayon worker, not handed to the pool op by op (see `on_pool`).
     on_pool(None, || run(args))

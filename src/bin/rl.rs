@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::Result;
 use artigraph::Decomposer;
 use artigraph::atomic::write_atomic;
-use artigraph::device::{DeviceChoice, on_pool};
+use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use artigraph::rl::door_cloud::ArtiEstimator;
 use artigraph::rl::door_cloud::write_door_dataset;
 use artigraph::rl::door_env::Setting;
@@ -92,6 +92,7 @@ enum Command {
 }
 
 fn main() -> Result<()> {
+    keep_freed_memory();
     let args = Args::parse();
     let device = args.device.device();
     let quiet = args.quiet;

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use artigraph::device::{DeviceChoice, on_pool};
+use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use artigraph::train::run::{
     RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
 };
@@ -50,6 +50,7 @@ struct Args {
 }
 
 fn main() -> Result<()> {
+    keep_freed_memory();
     let args = Args::parse();
     // Tensor ops run on a rayon worker, not handed to the pool op by op (see `on_pool`).
     on_pool(None, || run(args))
