@@ -26,7 +26,10 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         ours_path, peer_path = os.path.join(tmp, "ours.json"), os.path.join(tmp, "peer.json")
         subprocess.run(
-            ["cargo", "run", "--release", "--bin", "bench", "--", "--json", ours_path, *quick], cwd=ROOT, check=True
+            ["cargo", "run", "--release", "--bin", "bench", "--", "--threads", str(args.threads), "--json", ours_path,
+             *quick],
+            cwd=ROOT,
+            check=True,
         )
         dvae_path = os.path.join(tmp, "dvae.json")
         for script, path in [("pyg_reference.py", peer_path), ("dvae_reference.py", dvae_path)]:
@@ -36,7 +39,7 @@ def main():
             )
         ours = json.load(open(ours_path))
         peer = {r["case"]: r for path in (peer_path, dvae_path) for r in json.load(open(path))}
-    print(f"\n| case | device | ours | peer ({args.threads} threads) | speed-up |")
+    print(f"\n| case | device | ours ({args.threads} threads) | peer ({args.threads} threads) | speed-up |")
     print("|---|---|---|---|---|")
     for r in ours:
         p = peer.get(r["case"])

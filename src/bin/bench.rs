@@ -28,6 +28,7 @@ struct Args {
     #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(CASES))]
     case: Vec<String>,
     /// Worker threads the tensor ops may use; all cores by default. 0 runs them as the caller's, outside any pool.
+    /// Also caps ndarray's matrix products, which keep threads of their own (`MATMUL_NUM_THREADS`, unless set).
     #[arg(long)]
     threads: Option<usize>,
     #[arg(long)]
@@ -37,6 +38,12 @@ struct Args {
 fn main() -> Result<()> {
     keep_freed_memory();
     let args = Args::parse();
+    if let Some(n) = args.threads
+        && std::env::var_os("MATMUL_NUM_THREADS").is_none()
+    {
+        // SAFETY: no other thread runs yet; matrixmultiply reads the variable at its first product.
+        unsafe { std::env::set_var("MATMUL_NUM_THREADS", n.max(1).to_string()) };
+    }
     let results = match args.threads {
         Some(0) => run_all(&args.device, args.quick, &args.case),
         threads => on_pool(threads, || run_all(&args.device, args.quick, &args.case)),
