@@ -57,7 +57,7 @@ pub fn on_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) ->
 /// By default glibc gives every allocation above 128 KiB its own mapping and unmaps it on free, and trims the
 /// heap's top past 128 KiB; the next step's buffers of the same sizes then fault in fresh zeroed pages. A
 /// `mpnn_train` step frees and reallocates hundreds of them: its bench run took 141,437 page faults before and
-/// 9,924 after. This raises the mapping threshold to glibc's maximum (32 MiB) and the trim threshold to 256 MiB,
+/// 9,924 after. This raises the mapping threshold to glibc's maximum (32 MiB) and the trim threshold to 64 MiB,
 /// so peak memory is unchanged but is not given back between steps. Process-wide, so the binaries call it first;
 /// other code may too. Returns whether both settings took (false off glibc, where it does nothing).
 pub fn keep_freed_memory() -> bool {
@@ -66,7 +66,7 @@ pub fn keep_freed_memory() -> bool {
         // SAFETY: mallopt only sets two of glibc's malloc parameters; it takes no pointers.
         unsafe {
             libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20) == 1
-                && libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20) == 1
+                && libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20) == 1
         }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
