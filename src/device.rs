@@ -58,8 +58,8 @@ pub fn on_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) ->
 /// heap's top past 128 KiB; the next step's buffers of the same sizes then fault in fresh zeroed pages. A
 /// `mpnn_train` step frees and reallocates hundreds of them: its bench run took 141,437 page faults before and
 /// 9,924 after. This raises the mapping threshold to glibc's maximum (32 MiB) and the trim threshold to 64 MiB,
-/// so peak memory is unchanged but is not given back between steps. Process-wide, so the binaries call it first;
-/// other code may too. Returns whether both settings took (false off glibc, where it does nothing).
+/// so what one step frees stays for the next; the default `train` run's peak went from 421 to 439 MiB.
+/// Process-wide, so the binaries call it first; other code may too. Returns whether both settings took (false off glibc, where it does nothing).
 pub fn keep_freed_memory() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
