@@ -67,6 +67,19 @@ fn time(repeats: Repeats, mut f: impl FnMut()) -> f64 {
     start.elapsed().as_secs_f64() / repeats.timed.max(1) as f64
 }
 
+/// Seconds per optimiser step (`loss`, backward, Adam) of `model`, as [`time`] counts them. The model is moved
+/// through each step, as the Learner does: a clone kept the old weights alive, so the optimiser copied every
+/// parameter where it would update it in place.
+fn time_steps<M: Module>(repeats: Repeats, model: M, loss: impl Fn(&M) -> Tensor<1>) -> f64 {
+    let mut model = Some(model);
+    let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
+    time(repeats, || {
+        let m = model.take().expect("every step puts the model back");
+        let grads = GradientsParams::from_grads(loss(&m).backward(), &m);
+        model = Some(optim.step(1e-3, m, grads));
+    })
+}
+
 /// `configs/dvae_paper.json`'s tokenizer: Point-BERT's widths, 8192 tokens of 768.
 pub fn paper_dvae() -> DvaeConfig {
     let run: RunConfig = serde_json::from_str(include_str!("../configs/dvae_paper.json"))
@@ -117,15 +130,8 @@ pub fn mpnn_train(choice: DeviceChoice, iterations: usize, repeats: Repeats) -> 
         Distribution::Normal(0.0, 1.0),
         &device,
     );
-    // Moved into each step, as the Learner does: a clone kept the old weights alive, so the optimiser copied every
-    // parameter where it would update it in place.
-    let mut model = Some(paper_mpnn(iterations).init(&device));
-    let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
-    let seconds = time(repeats, || {
-        let m = model.take().expect("every step puts the model back");
-        let loss = stand_in_loss(&m, &psi, &edges);
-        let grads = GradientsParams::from_grads(loss.backward(), &m);
-        model = Some(optim.step(1e-3, m, grads));
+    let seconds = time_steps(repeats, paper_mpnn(iterations).init(&device), |m| {
+        stand_in_loss(m, &psi, &edges)
     });
     BenchResult {
         case: format!("mpnn_train T={iterations}"),
@@ -191,14 +197,8 @@ pub fn dvae_train(
     let device = choice.device().autodiff();
     let clouds = grouped_clouds(32, config);
     let input = grouped_tensors(&clouds, &device);
-    let mut model = Some(config.init(&device));
-    let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
-    let seconds = time(repeats, || {
-        let m = model.take().expect("every step puts the model back");
-        let out = m.forward(&input, 1.0, false);
-        let loss = m.loss(&input, &out, 0.1).total;
-        let grads = GradientsParams::from_grads(loss.backward(), &m);
-        model = Some(optim.step(1e-3, m, grads));
+    let seconds = time_steps(repeats, config.init(&device), |m| {
+        m.loss(&input, &m.forward(&input, 1.0, false), 0.1).total
     });
     BenchResult {
         case: match label {

@@ -4,26 +4,6 @@ use burn::prelude::*;
 
 use crate::cloud::knn;
 
-/// Squared distances between every point of `a` and every point of `b`.
-///
-/// # Shapes
-/// `a`: [batch, P, 3], `b`: [batch, Q, 3]; returns [batch, P, Q].
-pub fn pairwise_sq_distances(a: Tensor<3>, b: Tensor<3>) -> Tensor<3> {
-    let [batch, _, dims] = a.dims();
-    let q = b.dims()[1];
-    // Explicit differences, not |a|² + |b|² − 2a·b: that form cancels badly and leaves identical sets apart.
-    // One coordinate at a time: three [batch, P, Q] broadcasts instead of a [batch, P, Q, 3] tensor reduced over
-    // its last axis, the same sums and 2 to 4 times faster on both backends, forward and backward.
-    (0..dims)
-        .map(|c| {
-            let a = a.clone().narrow(2, c, 1); // [batch, P, 1]
-            let b = b.clone().narrow(2, c, 1).reshape([batch, 1, q]);
-            (a - b).powi_scalar(2)
-        })
-        .reduce(|sum, d| sum + d)
-        .expect("points have at least one coordinate")
-}
-
 /// For each point of `a` the squared distance to its nearest point of `b`, and the same from `b` to `a`.
 ///
 /// Which point is nearest needs no gradient, so it is found on the host; the distances to those points are then
@@ -107,6 +87,26 @@ pub fn chamfer_l2(a: Tensor<3>, b: Tensor<3>) -> Tensor<1> {
 mod tests {
     use super::*;
     use burn::tensor::Distribution;
+
+    /// Squared distances between every point of `a` and every point of `b`.
+    ///
+    /// # Shapes
+    /// `a`: [batch, P, 3], `b`: [batch, Q, 3]; returns [batch, P, Q].
+    fn pairwise_sq_distances(a: Tensor<3>, b: Tensor<3>) -> Tensor<3> {
+        let [batch, _, dims] = a.dims();
+        let q = b.dims()[1];
+        // Explicit differences, not |a|² + |b|² − 2a·b: that form cancels badly and leaves identical sets
+        // apart. One coordinate at a time: three [batch, P, Q] broadcasts instead of a [batch, P, Q, 3] tensor
+        // reduced over its last axis, the same sums and 2 to 4 times faster on both backends.
+        (0..dims)
+            .map(|c| {
+                let a = a.clone().narrow(2, c, 1); // [batch, P, 1]
+                let b = b.clone().narrow(2, c, 1).reshape([batch, 1, q]);
+                (a - b).powi_scalar(2)
+            })
+            .reduce(|sum, d| sum + d)
+            .expect("points have at least one coordinate")
+    }
 
     /// The reference form: the minima of the whole [batch, P, Q] distance tensor.
     fn nearest_by_minimum(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
