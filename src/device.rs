@@ -55,18 +55,24 @@ pub fn on_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) ->
 /// kernel.
 ///
 /// By default glibc gives every allocation above 128 KiB its own mapping and unmaps it on free, and trims the
-/// heap's top past 128 KiB; the next step's buffers of the same sizes then fault in fresh zeroed pages. A
-/// `mpnn_train` step frees and reallocates hundreds of them: its bench run took 141,437 page faults before and
-/// 9,924 after. This raises the mapping threshold to glibc's maximum (32 MiB) and the trim threshold to 64 MiB,
-/// so what one step frees stays for the next; the default `train` run's peak went from 421 to 439 MiB.
+/// heap's top past 128 KiB; the next step's buffers of the same sizes then fault in fresh zeroed pages, and the
+/// kernel's zeroing and page bookkeeping cost more than the step's own passes over them. This turns mappings off
+/// (every buffer comes from the heap, where a freed one is reused) and heap trimming off, so the process keeps
+/// its peak until it exits, as a training process reaches it again each step anyway.
+/// - `mpnn_train`: 141,437 page faults per bench run before, 9,924 after.
+/// - `dvae_train` at Point-BERT's sizes, whose largest buffers are 134 MB: flex 3.0–3.4 → 4.2–4.6 clouds/s,
+///   peak resident 3.0 → 3.2 GB. A 64 MiB or 512 MiB trim threshold gave back half of that gain.
+///
 /// Process-wide, so the binaries call it first; other code may too. Returns whether both settings took (false off glibc, where it does nothing).
 pub fn keep_freed_memory() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
-        // SAFETY: mallopt only sets two of glibc's malloc parameters; it takes no pointers.
+        // SAFETY: mallopt only sets two of glibc's malloc parameters; it takes no pointers. A maximum of 0
+        // mappings sends every request to the heap (glibc still maps if the heap cannot grow); a trim
+        // threshold of -1 disables trimming, as mallopt(3) documents.
         unsafe {
-            libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20) == 1
-                && libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20) == 1
+            libc::mallopt(libc::M_MMAP_MAX, 0) == 1
+                && libc::mallopt(libc::M_TRIM_THRESHOLD, -1) == 1
         }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
