@@ -4,10 +4,10 @@
 
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::{relu, sigmoid};
+use burn::tensor::activation::sigmoid;
 
 use super::gine::split_edge_index;
-use super::norm::batch_norm_rows;
+use super::norm::{batch_norm_relu_rows, batch_norm_rows};
 
 /// χ_ij's layout.
 pub const CONF: usize = 0;
@@ -72,10 +72,11 @@ impl EdgeUpdate {
             if k > 0 {
                 h = layer.forward(h);
             }
-            h = batch_norm_rows(norm, h);
-            if k < last {
-                h = relu(h);
-            }
+            h = if k < last {
+                batch_norm_relu_rows(norm, h)
+            } else {
+                batch_norm_rows(norm, h)
+            };
         }
         let logits = h.clone().narrow(1, 0, STATE.start); // [E, 3]
         let states = sigmoid(h.narrow(1, STATE.start, STATE.len())); // [E, 2]

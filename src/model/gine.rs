@@ -4,7 +4,7 @@
 //!
 //! Message, aggregate and update are separate methods, as in PyG's `gine_conv.py`.
 
-use super::norm::batch_norm_rows;
+use super::norm::batch_norm_relu_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::IndexingUpdateOp;
@@ -110,7 +110,7 @@ impl GineConv {
         let one_plus_eps = self.eps.val().add_scalar(1.0).unsqueeze_dim::<2>(0); // [1, 1]
         let h = x * one_plus_eps + aggregated;
         self.nn_second
-            .forward(relu(batch_norm_rows(&self.nn_bn, self.nn_first.forward(h))))
+            .forward(batch_norm_relu_rows(&self.nn_bn, self.nn_first.forward(h)))
     }
 
     /// # Shapes

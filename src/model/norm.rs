@@ -2,31 +2,41 @@
 //!
 //! Burn's modules take channels-first input, so rows had to be transposed into them and back, and its BatchNorm
 //! in training transposes again to take its statistics; each copy is differentiated too. Here the statistics are
-//! means over the rows as they lie. Same modules, same records, same maths; measured on flex at [8192, 64], forward
-//! plus backward, BatchNorm went from 13.2 ms to 3.2 ms.
+//! means over the rows as they lie. Same modules, same records, same maths. BatchNorm in training is one op with
+//! its own backward ([`super::fused_norm`]), and takes the ReLU that follows it when there is one; measured on
+//! flex, forward plus backward with ReLU: [65536, 64] 50 → 17 ms, [384, 128] 0.20 → 0.12 ms.
 
 use burn::nn::{BatchNorm, GroupNorm};
 use burn::prelude::*;
 
+use super::fused_norm::batch_norm_train;
+
 /// `norm` applied to `x` ([rows, C]); returns [rows, C].
 pub fn batch_norm_rows(norm: &BatchNorm, x: Tensor<2>) -> Tensor<2> {
-    if !(x.device().is_autodiff() && norm.training.is_enabled()) {
-        return norm.forward(x);
-    }
-    let channels = x.dims()[1];
-    let mean = x.clone().mean_dim(0); // [1, C]
-    let centred = x - mean.clone();
-    let variance = centred.clone().powi_scalar(2).mean_dim(0); // [1, C], biased
-    let scale =
-        (variance.clone() + norm.epsilon).sqrt().recip() * norm.gamma.val().reshape([1, channels]);
-    let output = centred * scale + norm.beta.val().reshape([1, channels]);
+    normalise(norm, x, false)
+}
 
+/// ReLU(`norm`(`x`)), in training one op with [`batch_norm_rows`]: its backward masks the gradient itself.
+pub fn batch_norm_relu_rows(norm: &BatchNorm, x: Tensor<2>) -> Tensor<2> {
+    normalise(norm, x, true)
+}
+
+fn normalise(norm: &BatchNorm, x: Tensor<2>, relu: bool) -> Tensor<2> {
+    if !(x.device().is_autodiff() && norm.training.is_enabled()) {
+        let y = norm.forward(x);
+        return if relu {
+            burn::tensor::activation::relu(y)
+        } else {
+            y
+        };
+    }
+    let (output, mean, variance) =
+        batch_norm_train(x, norm.gamma.val(), norm.beta.val(), norm.epsilon, relu);
     let device = output.device();
     let momentum = norm.momentum;
-    let update = |state: &burn::module::RunningState<Tensor<1>>, batch: Tensor<2>| {
+    let update = |state: &burn::module::RunningState<Tensor<1>>, batch: Tensor<1>| {
         let running = state.value_sync().to_device(&device);
-        let batch = batch.detach().reshape([channels]);
-        state.update((running * (1.0 - momentum) + batch * momentum).detach());
+        state.update((running * (1.0 - momentum) + batch.detach() * momentum).detach());
     };
     update(&norm.running_mean, mean);
     update(&norm.running_var, variance);

@@ -1,7 +1,7 @@
 //! Point-BERT's FoldingNet-style decoder: coarse points per group from an MLP, then each folded into four fine
 //! points by a 2×2 grid, optionally laid in a plane of the decoder's choosing.
 
-use crate::model::norm::batch_norm_rows;
+use crate::model::norm::batch_norm_relu_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
@@ -86,7 +86,7 @@ impl FoldingDecoder {
                 f = layer.forward(f);
             }
             if let Some(bn) = self.fold_bn.get(i) {
-                f = relu(batch_norm_rows(bn, f));
+                f = batch_norm_relu_rows(bn, f);
             }
         }
         let mut fine = f.reshape([rows, fine_n, 3]) + centre; // [rows, M, 3]

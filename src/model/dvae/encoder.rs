@@ -1,9 +1,8 @@
 //! Point-BERT's group encoder: a mini-PointNet over the M points of each group.
 
-use crate::model::norm::batch_norm_rows;
+use crate::model::norm::batch_norm_relu_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 
 /// Conv1d 3→h1, BN, ReLU, Conv1d h1→h2, max-pool; the pooled feature concatenated back (2·h2); Conv1d 2·h2→h3, BN,
 /// ReLU, Conv1d h3→encoder_dim, max-pool. A kernel-1 Conv1d is a Linear over points, which is how it runs here.
@@ -35,7 +34,7 @@ impl GroupEncoder {
     pub fn forward(&self, groups: Tensor<3>) -> Tensor<2> {
         let [rows, m, _] = groups.dims();
         let f = groups.reshape([rows * m, 3]);
-        let f = relu(batch_norm_rows(&self.first_bn, self.first.forward(f))); // [rows·M, h1]
+        let f = batch_norm_relu_rows(&self.first_bn, self.first.forward(f)); // [rows·M, h1]
         let f = self.second.forward(f); // [rows·M, h2]
         let h2 = f.dims()[1];
         let global = f
@@ -43,10 +42,7 @@ impl GroupEncoder {
             .reshape([rows, m, h2])
             .max_dim(1)
             .reshape([rows, h2]); // [rows, h2]
-        let f = relu(batch_norm_rows(
-            &self.third_bn,
-            self.third_layer(global, f, m),
-        )); // [rows·M, h3]
+        let f = batch_norm_relu_rows(&self.third_bn, self.third_layer(global, f, m)); // [rows·M, h3]
         let f = self.fourth.forward(f); // [rows·M, encoder_dim]
         let dim = f.dims()[1];
         f.reshape([rows, m, dim]).max_dim(1).squeeze_dim(1) // [rows, encoder_dim]

@@ -1,0 +1,565 @@
+//! BatchNorm over rows in training, optionally followed by ReLU, as one backend op with its own backward.
+//!
+//! Composed from tensor ops, a training BatchNorm is about ten passes over its input forward and twenty backward,
+//! each allocating a tensor; on the tokenizer's [65536, 512] point features that is gigabytes of memory traffic a
+//! step. Here forward is three reads and one write, backward two reads of the input and its gradient and one
+//! write, on the host buffers the CPU backends hold. The maths are the composed form's (biased batch variance),
+//! and a test holds values and gradients equal to it.
+
+// Burn 0.22 marks ndarray deprecated in favour of flex; the user asked for ndarray, so both get the op.
+#![allow(deprecated)]
+
+use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::ndarray::NdArrayTensor;
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{
+    Autodiff, AutodiffBackend, Backend, Dispatch, Flex, NdArray, backend_extension,
+};
+use burn::prelude::*;
+use rayon::prelude::*;
+
+/// Rows per parallel chunk; below [`PARALLEL_MIN`] values a pass runs on the calling thread, where waking a
+/// second one costs more than the pass.
+const CHUNK_ROWS: usize = 256;
+const PARALLEL_MIN: usize = 1 << 17;
+
+#[backend_extension(NdArray, Flex, Autodiff)]
+pub trait FusedNormBackend: Backend {
+    /// BatchNorm of `x` ([rows, C]) with its batch statistics, scaled by `gamma` and shifted by `beta` ([C]),
+    /// then ReLU when `relu`. Returns (output, batch mean, biased batch variance).
+    fn batch_norm_train(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        epsilon: f64,
+        relu: bool,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>);
+
+    /// The gradients of [`batch_norm_train`](Self::batch_norm_train)'s output for `x`, `gamma` and `beta`, from
+    /// the output's gradient `grad` and the forward's inputs and statistics.
+    #[allow(clippy::too_many_arguments)]
+    fn batch_norm_train_backward(
+        grad: FloatTensor<Self>,
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        mean: FloatTensor<Self>,
+        variance: FloatTensor<Self>,
+        epsilon: f64,
+        relu: bool,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>);
+}
+
+/// Host access to a CPU backend's f32 buffers, borrowed where they are contiguous f32 already.
+trait HostBuffers: Backend {
+    /// Calls `f` with the tensor's shape and values in row-major order.
+    fn with_values<R>(tensor: &FloatTensor<Self>, f: impl FnOnce(&[usize], &[f32]) -> R) -> R;
+    fn from_values(values: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Self>;
+}
+
+/// A row-major f32 copy, for buffers of another dtype or layout. A CPU backend's read cannot fail; if one did,
+/// the values are NaN, which training's loss reports, rather than a panic here.
+fn copied<B: Backend>(tensor: FloatTensor<B>) -> (Vec<usize>, Vec<f32>) {
+    let shape = burn::backend::TensorMetadata::shape(&tensor).to_vec();
+    let len = shape.iter().product();
+    let values = burn::tensor::try_read_sync(B::float_into_data(tensor))
+        .and_then(Result::ok)
+        .and_then(|data| data.convert::<f32>().to_vec().ok())
+        .filter(|v: &Vec<f32>| v.len() == len)
+        .unwrap_or_else(|| vec![f32::NAN; len]);
+    (shape, values)
+}
+
+impl HostBuffers for Flex {
+    fn with_values<R>(tensor: &FlexTensor, f: impl FnOnce(&[usize], &[f32]) -> R) -> R {
+        let shape = tensor.layout().shape().to_vec();
+        match tensor.as_slice::<f32>() {
+            Some(values) => f(&shape, values),
+            None => {
+                let (shape, values) = copied::<Self>(tensor.clone());
+                f(&shape, &values)
+            }
+        }
+    }
+    fn from_values(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
+        FlexTensor::from_data(TensorData::new(values, shape))
+    }
+}
+
+impl HostBuffers for NdArray {
+    fn with_values<R>(tensor: &NdArrayTensor, f: impl FnOnce(&[usize], &[f32]) -> R) -> R {
+        if let NdArrayTensor::F32(storage) = tensor {
+            let view = storage.view();
+            if let Some(values) = view.as_slice() {
+                return f(view.shape(), values);
+            }
+        }
+        let (shape, values) = copied::<Self>(tensor.clone());
+        f(&shape, &values)
+    }
+    fn from_values(values: Vec<f32>, shape: Vec<usize>) -> NdArrayTensor {
+        NdArrayTensor::from_data(TensorData::new(values, shape))
+    }
+}
+
+/// Rows `first..first + len` of a row-major [rows, c] buffer.
+fn rows(buffer: &[f32], c: usize, first: usize, len: usize) -> &[f32] {
+    &buffer[first * c..(first + len) * c]
+}
+
+/// Column sums: `chunk(first_row, row_count, sums)` adds its rows' terms into `sums` ([width] f32, one chunk's
+/// rows), and the chunks' sums are added in f64.
+fn column_sums(
+    rows_total: usize,
+    width: usize,
+    chunk: impl Fn(usize, usize, &mut [f32]) + Sync,
+) -> Vec<f64> {
+    let run = |k: usize| {
+        let first = k * CHUNK_ROWS;
+        let mut sums = vec![0.0f32; width];
+        chunk(first, CHUNK_ROWS.min(rows_total - first), &mut sums);
+        sums
+    };
+    let add = |mut total: Vec<f64>, part: Vec<f32>| {
+        total.iter_mut().zip(part).for_each(|(t, p)| *t += p as f64);
+        total
+    };
+    let chunks = rows_total.div_ceil(CHUNK_ROWS);
+    if rows_total * width < PARALLEL_MIN {
+        return (0..chunks).map(run).fold(vec![0.0; width], add);
+    }
+    (0..chunks)
+        .into_par_iter()
+        .map(run)
+        .fold(|| vec![0.0; width], add)
+        .reduce(
+            || vec![0.0; width],
+            |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(a, b)| *a += b);
+                a
+            },
+        )
+}
+
+/// A [rows, c] buffer written chunk by chunk: `chunk(first_row, out)` fills `out`, its rows.
+fn fill_rows(rows_total: usize, c: usize, chunk: impl Fn(usize, &mut [f32]) + Sync) -> Vec<f32> {
+    let mut out = vec![0.0f32; rows_total * c];
+    let size = (CHUNK_ROWS * c).max(1);
+    let run = |(k, out): (usize, &mut [f32])| chunk(k * CHUNK_ROWS, out);
+    if out.len() < PARALLEL_MIN {
+        out.chunks_mut(size).enumerate().for_each(run);
+    } else {
+        out.par_chunks_mut(size).enumerate().for_each(run);
+    }
+    out
+}
+
+/// Per column: the factor and offset that normalise and scale, `y = x · scale + shift`.
+struct Affine {
+    inv_std: Vec<f32>,
+    scale: Vec<f32>,
+    shift: Vec<f32>,
+}
+
+impl Affine {
+    fn new(mean: &[f32], variance: &[f32], gamma: &[f32], beta: &[f32], epsilon: f64) -> Self {
+        let inv_std: Vec<f32> = variance
+            .iter()
+            .map(|&v| (1.0 / (v as f64 + epsilon).sqrt()) as f32)
+            .collect();
+        let scale: Vec<f32> = inv_std.iter().zip(gamma).map(|(s, g)| s * g).collect();
+        let shift = (0..mean.len())
+            .map(|j| beta[j] - mean[j] * scale[j])
+            .collect();
+        Self {
+            inv_std,
+            scale,
+            shift,
+        }
+    }
+}
+
+fn forward_host(
+    x: &[f32],
+    c: usize,
+    gamma: &[f32],
+    beta: &[f32],
+    epsilon: f64,
+    relu: bool,
+) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let n = x.len() / c.max(1);
+    let per_row = |total: Vec<f64>| -> Vec<f32> {
+        total.iter().map(|s| (s / n.max(1) as f64) as f32).collect()
+    };
+    let mean = per_row(column_sums(n, c, |first, len, sums| {
+        for row in rows(x, c, first, len).chunks_exact(c) {
+            sums.iter_mut().zip(row).for_each(|(s, &v)| *s += v);
+        }
+    }));
+    let variance = per_row(column_sums(n, c, |first, len, sums| {
+        for row in rows(x, c, first, len).chunks_exact(c) {
+            for ((s, &v), &m) in sums.iter_mut().zip(row).zip(&mean[..c]) {
+                *s += (v - m) * (v - m);
+            }
+        }
+    }));
+    let affine = Affine::new(&mean, &variance, gamma, beta, epsilon);
+    let (scale, shift) = (&affine.scale[..c], &affine.shift[..c]);
+    let y = fill_rows(n, c, |first, out| {
+        let x = &x[first * c..first * c + out.len()];
+        for (out, x) in out.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
+            for ((o, &v), (&a, &b)) in out.iter_mut().zip(x).zip(scale.iter().zip(shift)) {
+                let y = v * a + b;
+                *o = if relu & (y <= 0.0) { 0.0 } else { y };
+            }
+        }
+    });
+    (y, mean, variance)
+}
+
+/// (dx, dγ, dβ) of [`forward_host`]'s output.
+#[allow(clippy::too_many_arguments)]
+fn backward_host(
+    grad: &[f32],
+    x: &[f32],
+    c: usize,
+    gamma: &[f32],
+    beta: &[f32],
+    mean: &[f32],
+    variance: &[f32],
+    epsilon: f64,
+    relu: bool,
+) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let n = x.len() / c.max(1);
+    let affine = Affine::new(mean, variance, gamma, beta, epsilon);
+    let Affine {
+        inv_std,
+        scale,
+        shift,
+    } = &affine;
+    let (scale, shift, mean, inv_std) = (&scale[..c], &shift[..c], &mean[..c], &inv_std[..c]);
+    // Per column, Σ g then Σ g · x̂, g the gradient that passed ReLU.
+    let sums = column_sums(n, 2 * c, |first, len, sums| {
+        let (xs, gs) = (rows(x, c, first, len), rows(grad, c, first, len));
+        let (sum_g, sum_gx) = sums.split_at_mut(c);
+        for (x, g) in xs.chunks_exact(c).zip(gs.chunks_exact(c)) {
+            let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
+            let totals = sum_g.iter_mut().zip(sum_gx.iter_mut());
+            for ((((&v, &g), (&a, &b)), (sg, sgx)), (&m, &s)) in
+                columns.zip(totals).zip(mean.iter().zip(inv_std))
+            {
+                let g = if relu & (v * a + b <= 0.0) { 0.0 } else { g };
+                *sg += g;
+                *sgx += g * (v - m) * s;
+            }
+        }
+    });
+    let d_beta: Vec<f32> = sums[..c].iter().map(|&s| s as f32).collect();
+    let d_gamma: Vec<f32> = sums[c..].iter().map(|&s| s as f32).collect();
+    let count = n.max(1) as f32;
+    let mean_g: Vec<f32> = d_beta.iter().map(|s| s / count).collect();
+    let mean_gx: Vec<f32> = d_gamma.iter().map(|s| s / count).collect();
+    let (mean_g, mean_gx) = (&mean_g[..c], &mean_gx[..c]);
+    let d_x = fill_rows(n, c, |first, out| {
+        let len = out.len() / c.max(1);
+        let (xs, gs) = (rows(x, c, first, len), rows(grad, c, first, len));
+        for ((out, x), g) in out
+            .chunks_exact_mut(c)
+            .zip(xs.chunks_exact(c))
+            .zip(gs.chunks_exact(c))
+        {
+            let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
+            let stats = mean.iter().zip(inv_std).zip(mean_g.iter().zip(mean_gx));
+            for ((o, ((&v, &g), (&a, &b))), ((&m, &s), (&mg, &mgx))) in
+                out.iter_mut().zip(columns).zip(stats)
+            {
+                let g = if relu & (v * a + b <= 0.0) { 0.0 } else { g };
+                *o = a * (g - mg - (v - m) * s * mgx);
+            }
+        }
+    });
+    (d_x, d_gamma, d_beta)
+}
+
+/// Both CPU backends, through [`HostBuffers`].
+macro_rules! host_impl {
+    ($backend:ty) => {
+        impl FusedNormBackend for $backend {
+            fn batch_norm_train(
+                x: FloatTensor<Self>,
+                gamma: FloatTensor<Self>,
+                beta: FloatTensor<Self>,
+                epsilon: f64,
+                relu: bool,
+            ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+                let (y, shape, mean, variance) = Self::with_values(&x, |shape, x| {
+                    let c = shape[1];
+                    Self::with_values(&gamma, |_, gamma| {
+                        Self::with_values(&beta, |_, beta| {
+                            let (y, m, v) = forward_host(x, c, gamma, beta, epsilon, relu);
+                            (y, shape.to_vec(), m, v)
+                        })
+                    })
+                });
+                let c = shape[1];
+                (
+                    Self::from_values(y, shape),
+                    Self::from_values(mean, vec![c]),
+                    Self::from_values(variance, vec![c]),
+                )
+            }
+
+            fn batch_norm_train_backward(
+                grad: FloatTensor<Self>,
+                x: FloatTensor<Self>,
+                gamma: FloatTensor<Self>,
+                beta: FloatTensor<Self>,
+                mean: FloatTensor<Self>,
+                variance: FloatTensor<Self>,
+                epsilon: f64,
+                relu: bool,
+            ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+                let values = |t: &FloatTensor<Self>| Self::with_values(t, |_, v| v.to_vec());
+                let (gamma, beta, mean, variance) = (
+                    values(&gamma),
+                    values(&beta),
+                    values(&mean),
+                    values(&variance),
+                );
+                let (shape, d_x, d_gamma, d_beta) = Self::with_values(&x, |shape, x| {
+                    Self::with_values(&grad, |_, grad| {
+                        let (d_x, d_gamma, d_beta) = backward_host(
+                            grad, x, shape[1], &gamma, &beta, &mean, &variance, epsilon, relu,
+                        );
+                        (shape.to_vec(), d_x, d_gamma, d_beta)
+                    })
+                });
+                let c = shape[1];
+                (
+                    Self::from_values(d_x, shape),
+                    Self::from_values(d_gamma, vec![c]),
+                    Self::from_values(d_beta, vec![c]),
+                )
+            }
+        }
+    };
+}
+
+host_impl!(Flex);
+host_impl!(NdArray);
+
+/// The op's node in the autodiff graph: it keeps its input, γ, β and the batch statistics for backward.
+#[derive(Debug)]
+struct BatchNormBackward;
+
+/// What backward needs: x, γ, β, mean, variance, ε, ReLU.
+type SavedNorm<B> = (
+    FloatTensor<B>,
+    FloatTensor<B>,
+    FloatTensor<B>,
+    FloatTensor<B>,
+    FloatTensor<B>,
+    f64,
+    bool,
+);
+
+impl<B: Backend + FusedNormBackend> Backward<B, 3> for BatchNormBackward {
+    type State = SavedNorm<B>;
+
+    fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let (x, gamma, beta, mean, variance, epsilon, relu) = ops.state;
+        let grad = grads.consume::<B>(&ops.node);
+        let (d_x, d_gamma, d_beta) = <B as FusedNormBackend>::batch_norm_train_backward(
+            grad, x, gamma, beta, mean, variance, epsilon, relu,
+        );
+        let [node_x, node_gamma, node_beta] = ops.parents;
+        for (node, g) in [(node_x, d_x), (node_gamma, d_gamma), (node_beta, d_beta)] {
+            if let Some(node) = node {
+                grads.register::<B>(node.id, g);
+            }
+        }
+    }
+}
+
+impl<B: Backend + FusedNormBackend, C: CheckpointStrategy> FusedNormBackend for Autodiff<B, C> {
+    fn batch_norm_train(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        epsilon: f64,
+        relu: bool,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+        let (y, mean, variance) = <B as FusedNormBackend>::batch_norm_train(
+            x.primitive().clone(),
+            gamma.primitive().clone(),
+            beta.primitive().clone(),
+            epsilon,
+            relu,
+        );
+        let stats = |t: &FloatTensor<B>| Self::from_inner(t.clone());
+        let (mean_out, variance_out) = (stats(&mean), stats(&variance));
+        let output = match BatchNormBackward
+            .prepare::<C>([x.node(), gamma.node(), beta.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let saved = (
+                    x.into_primitive(),
+                    gamma.into_primitive(),
+                    beta.into_primitive(),
+                    mean,
+                    variance,
+                    epsilon,
+                    relu,
+                );
+                prep.finish(saved, y)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(y),
+        };
+        (output, mean_out, variance_out)
+    }
+
+    /// Untracked: a gradient of this backward is not needed.
+    fn batch_norm_train_backward(
+        grad: FloatTensor<Self>,
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        mean: FloatTensor<Self>,
+        variance: FloatTensor<Self>,
+        epsilon: f64,
+        relu: bool,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+        let inner = Self::inner;
+        let (d_x, d_gamma, d_beta) = <B as FusedNormBackend>::batch_norm_train_backward(
+            inner(grad),
+            inner(x),
+            inner(gamma),
+            inner(beta),
+            inner(mean),
+            inner(variance),
+            epsilon,
+            relu,
+        );
+        let outer = Self::from_inner;
+        (outer(d_x), outer(d_gamma), outer(d_beta))
+    }
+}
+
+/// [`FusedNormBackend::batch_norm_train`] on tensors: (output, batch mean, biased batch variance).
+pub fn batch_norm_train(
+    x: Tensor<2>,
+    gamma: Tensor<1>,
+    beta: Tensor<1>,
+    epsilon: f64,
+    relu: bool,
+) -> (Tensor<2>, Tensor<1>, Tensor<1>) {
+    let (y, mean, variance) = <Dispatch as FusedNormBackend>::batch_norm_train(
+        x.into_dispatch(),
+        gamma.into_dispatch(),
+        beta.into_dispatch(),
+        epsilon,
+        relu,
+    );
+    (
+        Tensor::from_dispatch(y),
+        Tensor::from_dispatch(mean),
+        Tensor::from_dispatch(variance),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::device::DeviceChoice;
+    use burn::tensor::Distribution;
+    use burn::tensor::activation::relu;
+    use rand::{RngExt, SeedableRng};
+
+    /// The composed form the op replaces: Burn's tensor ops, biased batch variance.
+    fn composed(x: Tensor<2>, gamma: Tensor<1>, beta: Tensor<1>, eps: f64, act: bool) -> Tensor<2> {
+        let c = x.dims()[1];
+        let mean = x.clone().mean_dim(0);
+        let centred = x - mean;
+        let variance = centred.clone().powi_scalar(2).mean_dim(0);
+        let y = centred / (variance + eps).sqrt() * gamma.reshape([1, c]) + beta.reshape([1, c]);
+        if act { relu(y) } else { y }
+    }
+
+    /// Within `relative` of the reference, relative to its magnitude: γ's and β's gradients are sums over every
+    /// row, and the reference adds them in f32.
+    fn close<const D: usize>(ours: Tensor<D>, reference: Tensor<D>, relative: f32) {
+        assert_eq!(ours.dims(), reference.dims());
+        let ours: Vec<f32> = ours.into_data().try_to_vec_as().unwrap();
+        let reference: Vec<f32> = reference.into_data().try_to_vec_as().unwrap();
+        for (a, b) in ours.iter().zip(&reference) {
+            assert!((a - b).abs() <= relative * (1.0 + b.abs()), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn values_statistics_and_gradients_are_the_composed_forms() {
+        for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
+            for (rows, act) in [(7, false), (300, true), (30_000, true)] {
+                let device = choice.device().autodiff();
+                let c = 5;
+                // Fixed inputs: a ReLU mask decided by rounding flips one element's gradient.
+                let mut rng = rand::rngs::StdRng::seed_from_u64(rows as u64);
+                let mut random = |shape: Vec<usize>, mean: f32| {
+                    let count = shape.iter().product();
+                    let values: Vec<f32> = (0..count)
+                        .map(|_| mean + rng.random_range(-3.0f32..3.0))
+                        .collect();
+                    Tensor::<2>::from_data(TensorData::new(values, shape), &device)
+                };
+                let x = random(vec![rows, c], 1.5).require_grad();
+                let gamma = random(vec![1, c], 1.0).reshape([c]).require_grad();
+                let beta = random(vec![1, c], 0.0).reshape([c]).require_grad();
+                // A weighting that differs per element, so every gradient term matters.
+                let weight = random(vec![rows, c], 0.0);
+
+                let (ours, mean, variance) =
+                    batch_norm_train(x.clone(), gamma.clone(), beta.clone(), 1e-4, act);
+                let reference = composed(x.clone(), gamma.clone(), beta.clone(), 1e-4, act);
+                close(ours.clone(), reference.clone(), 1e-4);
+                close(mean.reshape([1, c]), x.clone().mean_dim(0), 1e-5);
+                let centred = x.clone() - x.clone().mean_dim(0);
+                close(
+                    variance.reshape([1, c]),
+                    centred.powi_scalar(2).mean_dim(0),
+                    1e-4,
+                );
+
+                let g_ours = (ours * weight.clone()).sum().backward();
+                let g_ref = (reference * weight).sum().backward();
+                close(x.grad(&g_ours).unwrap(), x.grad(&g_ref).unwrap(), 1e-4);
+                for p in [&gamma, &beta] {
+                    close(
+                        p.grad(&g_ours).unwrap().reshape([1, c]),
+                        p.grad(&g_ref).unwrap().reshape([1, c]),
+                        1e-4,
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn runs_without_autodiff_and_on_non_contiguous_input() {
+        for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
+            let device = choice.device();
+            let x = Tensor::<2>::random([6, 4], Distribution::Normal(0.0, 1.0), &device);
+            let gamma = Tensor::<1>::ones([6], &device);
+            let beta = Tensor::<1>::zeros([6], &device);
+            let transposed = x.clone().transpose(); // [4, 6], a strided view
+            let (ours, _, _) =
+                batch_norm_train(transposed.clone(), gamma.clone(), beta.clone(), 1e-5, false);
+            let reference = composed(transposed, gamma, beta, 1e-5, false);
+            crate::model::assert_close(ours, reference, 1e-4);
+        }
+    }
+}
