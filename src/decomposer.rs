@@ -32,7 +32,7 @@ use crate::cloud::{PAIR_GEOMETRY_DIM, normalize_cloud, part_seeded_fps};
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
 use crate::graph::{JointType, NameTable, candidate_pairs};
-use crate::model::dvae::DiscreteVae;
+use crate::model::dvae::{DiscreteVae, OutputRows};
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::mpnn::Mpnn;
 use crate::model::pooling::ChamferPooling;
@@ -104,6 +104,8 @@ pub struct Decomposition {
 pub struct Decomposer {
     config: RunConfig,
     tokenizer: DiscreteVae,
+    /// The tokenizer's logits weight laid out for one cloud at a time.
+    logits_rows: OutputRows,
     pooling: ChamferPooling,
     mpnn: Mpnn,
     names: NameTable,
@@ -117,6 +119,7 @@ impl Decomposer {
         let run = TrainedRun::load(run_dir.as_ref(), device)?;
         Ok(Self {
             pooling: run.config.pooling.init(),
+            logits_rows: run.tokenizer.logits_rows(),
             tokenizer: run.tokenizer,
             mpnn: run.gnn.mpnn,
             names: run.names,
@@ -128,9 +131,11 @@ impl Decomposer {
     /// A decomposer of `config`'s shapes with freshly initialised weights: its answers mean nothing, its timings
     /// are those of a trained one (the benchmarks use it).
     pub fn with_initial_weights(config: RunConfig, names: NameTable, device: &Device) -> Self {
+        let tokenizer = config.tokenizer.model.init(device);
         Self {
             pooling: config.pooling.init(),
-            tokenizer: config.tokenizer.model.init(device),
+            logits_rows: tokenizer.logits_rows(),
+            tokenizer,
             mpnn: config.gnn.model.init(device),
             names,
             device: device.clone(),
@@ -243,10 +248,10 @@ impl Decomposer {
             self.config.tokenizer.seed,
         );
         lap(&mut times.grouping);
-        let (phi, _) = self.tokenizer.encode(&grouped_tensors(
-            std::slice::from_ref(&grouped),
-            &self.device,
-        ));
+        let (phi, _) = self.tokenizer.encode_with(
+            &grouped_tensors(std::slice::from_ref(&grouped), &self.device),
+            Some(&self.logits_rows),
+        );
         let _ = self.device.flush();
         lap(&mut times.encode);
         let [_, g, token_dim] = phi.dims();

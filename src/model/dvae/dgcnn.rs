@@ -69,6 +69,12 @@ fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f64) -> Tensor<D> {
     relu(x.clone()) * (1.0 - slope) + x * slope
 }
 
+/// The output layer's weight, [output, 18w], row-major: a copy for inference, where one cloud's 64 rows meet
+/// Point-BERT's [2304, 8192] weight. The product as (Wᵀ · fᵀ)ᵀ with Wᵀ contiguous took 12.5 ms on flex where f · W
+/// took 37.5 (19.7 against 34.5 on ndarray): the matrix kernels pack a large right-hand side for every call.
+#[derive(Debug, Clone)]
+pub struct OutputRows(Tensor<2>);
+
 /// input Conv1d C_in→w, EdgeConv w→2w, 2w→4w, 4w→4w, 4w→8w, then the concatenation (18w) through Conv1d, GroupNorm(4)
 /// and LeakyReLU(0.2) to `output`. Point-BERT's sizes are w = 128 (18w = 2304).
 #[derive(Module, Debug)]
@@ -100,6 +106,24 @@ impl Dgcnn {
     /// `features`: [batch, G, C_in]; `neighbours`: [batch · G · k] row indices of each centre's k nearest centres
     /// (itself included); returns [batch, G, output].
     pub fn forward(&self, features: Tensor<3>, neighbours: Tensor<1, Int>, k: usize) -> Tensor<3> {
+        self.forward_with(features, neighbours, k, None)
+    }
+
+    /// The output layer's weight copied as rows, for [`forward_with`](Self::forward_with).
+    pub fn output_rows(&self) -> OutputRows {
+        let weight = self.output.weight.val(); // [18w, output]
+        let device = weight.device();
+        OutputRows(Tensor::from_data(weight.transpose().into_data(), &device))
+    }
+
+    /// [`forward`](Self::forward), with the output layer multiplied from `rows` when given: the same values.
+    pub fn forward_with(
+        &self,
+        features: Tensor<3>,
+        neighbours: Tensor<1, Int>,
+        k: usize,
+        rows: Option<&OutputRows>,
+    ) -> Tensor<3> {
         let [batch, g, c] = features.dims();
         let mut f = self.input.forward(features.reshape([batch * g, c])); // [rows, w]
         let mut levels = Vec::with_capacity(self.layers.len());
@@ -107,7 +131,11 @@ impl Dgcnn {
             f = layer.forward(f, neighbours.clone(), batch, k);
             levels.push(f.clone());
         }
-        let f = self.output.forward(Tensor::cat(levels, 1)); // [rows, output]
+        let f = Tensor::cat(levels, 1); // [rows, 18w]
+        let f = match rows {
+            Some(OutputRows(w_t)) => w_t.clone().matmul(f.transpose()).transpose(),
+            None => self.output.forward(f),
+        }; // [rows, output]
         let out = f.dims()[1];
         leaky_relu(
             group_norm_rows(&self.output_norm, f.reshape([batch, g, out])),
@@ -139,5 +167,32 @@ mod tests {
             .forward(Tensor::cat(vec![x_j - x_i.clone(), x_i], 2).reshape([rows * k, 2 * c]));
         assert_eq!(factored.dims(), [rows * k, 8]);
         crate::model::assert_close(factored, concatenated, 1e-5);
+    }
+
+    #[test]
+    fn the_output_from_rows_is_the_linear() {
+        for choice in [
+            crate::device::DeviceChoice::Ndarray,
+            crate::device::DeviceChoice::Flex,
+        ] {
+            let device = choice.device();
+            let net = Dgcnn::new(6, 4, 8, &device);
+            let (batch, g, k) = (2, 5, 3);
+            let features =
+                Tensor::<3>::random([batch, g, 6], Distribution::Normal(0.0, 1.0), &device);
+            let neighbours: Vec<i64> = (0..batch * g)
+                .flat_map(|i| (0..k).map(move |j| ((i / g) * g + (i + j) % g) as i64))
+                .collect();
+            let neighbours =
+                Tensor::<1, Int>::from_data(TensorData::new(neighbours, [batch * g * k]), &device);
+            let plain = net.forward(features.clone(), neighbours.clone(), k);
+            let rows = net.forward_with(features, neighbours, k, Some(&net.output_rows()));
+            assert_eq!(rows.dims(), [batch, g, 8]);
+            crate::model::assert_close(
+                rows.reshape([batch * g, 8]),
+                plain.reshape([batch * g, 8]),
+                1e-4,
+            );
+        }
     }
 }

@@ -7,7 +7,7 @@ mod encoder;
 mod gumbel;
 
 pub use decoder::FoldingDecoder;
-pub use dgcnn::{Dgcnn, EdgeConv};
+pub use dgcnn::{Dgcnn, EdgeConv, OutputRows};
 pub use encoder::GroupEncoder;
 pub use gumbel::{cosine_schedule, gumbel_softmax, one_hot_argmax};
 
@@ -147,15 +147,25 @@ impl DiscreteVae {
 
     /// [batch, G, num_tokens]: the token logits of every group.
     pub fn logits(&self, input: &GroupedClouds) -> Tensor<3> {
+        self.logits_with(input, None)
+    }
+
+    /// The logits layer's weight laid out for [`encode_with`](Self::encode_with).
+    pub fn logits_rows(&self) -> OutputRows {
+        self.dgcnn_logits.output_rows()
+    }
+
+    fn logits_with(&self, input: &GroupedClouds, rows: Option<&OutputRows>) -> Tensor<3> {
         let [batch, g, _] = input.centres.dims();
         let f = self
             .encoder
             .forward(input.neighbourhoods.clone() * self.point_scale); // [batch·G, encoder_dim]
         let dim = f.dims()[1];
-        self.dgcnn_logits.forward(
+        self.dgcnn_logits.forward_with(
             f.reshape([batch, g, dim]),
             input.centre_knn.clone(),
             self.dgcnn_k,
+            rows,
         )
     }
 
@@ -220,7 +230,17 @@ impl DiscreteVae {
     /// # Shapes
     /// returns ([batch, G, token_dim], [batch, G]).
     pub fn encode(&self, input: &GroupedClouds) -> (Tensor<3>, Tensor<2, Int>) {
-        let logits = self.logits(input);
+        self.encode_with(input, None)
+    }
+
+    /// [`encode`](Self::encode) with the logits layer multiplied from [`logits_rows`](Self::logits_rows): the
+    /// same tokens, faster on one cloud at Point-BERT's sizes.
+    pub fn encode_with(
+        &self,
+        input: &GroupedClouds,
+        rows: Option<&OutputRows>,
+    ) -> (Tensor<3>, Tensor<2, Int>) {
+        let logits = self.logits_with(input, rows);
         let [batch, g, _] = logits.dims();
         let tokens = logits.argmax(2).reshape([batch * g]);
         let phi = self.codebook.val().select(0, tokens.clone()); // [batch·G, token_dim]
