@@ -12,8 +12,6 @@
 use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
-use burn::backend::flex::FlexTensor;
-use burn::backend::ndarray::NdArrayTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{
     Autodiff, AutodiffBackend, Backend, Dispatch, Flex, NdArray, backend_extension,
@@ -21,10 +19,10 @@ use burn::backend::{
 use burn::prelude::*;
 use rayon::prelude::*;
 
-/// Rows per parallel chunk; below [`PARALLEL_MIN`] values a pass runs on the calling thread, where waking a
-/// second one costs more than the pass.
+use super::host::{HostBuffers, PARALLEL_MIN};
+
+/// Rows per parallel chunk.
 const CHUNK_ROWS: usize = 256;
-const PARALLEL_MIN: usize = 1 << 17;
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedNormBackend: Backend {
@@ -51,58 +49,6 @@ pub trait FusedNormBackend: Backend {
         epsilon: f64,
         relu: bool,
     ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>);
-}
-
-/// Host access to a CPU backend's f32 buffers, borrowed where they are contiguous f32 already.
-trait HostBuffers: Backend {
-    /// Calls `f` with the tensor's shape and values in row-major order.
-    fn with_values<R>(tensor: &FloatTensor<Self>, f: impl FnOnce(&[usize], &[f32]) -> R) -> R;
-    fn from_values(values: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Self>;
-}
-
-/// A row-major f32 copy, for buffers of another dtype or layout. A CPU backend's read cannot fail; if one did,
-/// the values are NaN, which training's loss reports, rather than a panic here.
-fn copied<B: Backend>(tensor: FloatTensor<B>) -> (Vec<usize>, Vec<f32>) {
-    let shape = burn::backend::TensorMetadata::shape(&tensor).to_vec();
-    let len = shape.iter().product();
-    let values = burn::tensor::try_read_sync(B::float_into_data(tensor))
-        .and_then(Result::ok)
-        .and_then(|data| data.convert::<f32>().to_vec().ok())
-        .filter(|v: &Vec<f32>| v.len() == len)
-        .unwrap_or_else(|| vec![f32::NAN; len]);
-    (shape, values)
-}
-
-impl HostBuffers for Flex {
-    fn with_values<R>(tensor: &FlexTensor, f: impl FnOnce(&[usize], &[f32]) -> R) -> R {
-        let shape = tensor.layout().shape().to_vec();
-        match tensor.as_slice::<f32>() {
-            Some(values) => f(&shape, values),
-            None => {
-                let (shape, values) = copied::<Self>(tensor.clone());
-                f(&shape, &values)
-            }
-        }
-    }
-    fn from_values(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
-        FlexTensor::from_data(TensorData::new(values, shape))
-    }
-}
-
-impl HostBuffers for NdArray {
-    fn with_values<R>(tensor: &NdArrayTensor, f: impl FnOnce(&[usize], &[f32]) -> R) -> R {
-        if let NdArrayTensor::F32(storage) = tensor {
-            let view = storage.view();
-            if let Some(values) = view.as_slice() {
-                return f(view.shape(), values);
-            }
-        }
-        let (shape, values) = copied::<Self>(tensor.clone());
-        f(&shape, &values)
-    }
-    fn from_values(values: Vec<f32>, shape: Vec<usize>) -> NdArrayTensor {
-        NdArrayTensor::from_data(TensorData::new(values, shape))
-    }
 }
 
 /// Rows `first..first + len` of a row-major [rows, c] buffer.

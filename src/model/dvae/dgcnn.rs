@@ -4,6 +4,7 @@ use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
+use crate::model::fused_pool::max_over_middle;
 use crate::model::norm::group_norm_rows;
 
 /// One EdgeConv: for each centre and each of its k neighbours, [x_j − x_i, x_i] through a kernel-1 Conv2d
@@ -38,10 +39,7 @@ impl EdgeConv {
         let h = self.edge_features(x, neighbours, k); // [rows·k, out]
         let out = h.dims()[1];
         let h = group_norm_rows(&self.norm, h.reshape([batch, g * k, out])); // [batch, G·k, out]
-        leaky_relu(h, 0.2)
-            .reshape([rows, k, out])
-            .max_dim(1)
-            .squeeze_dim(1) // [rows, out]
+        max_over_middle(leaky_relu(h, 0.2).reshape([rows, k, out])) // [rows, out]
     }
 
     /// The Linear over [x_j − x_i, x_i] for every centre i and neighbour j, as x_j·W_d + x_i·(W_c − W_d): both

@@ -1,5 +1,6 @@
 //! Point-BERT's group encoder: a mini-PointNet over the M points of each group.
 
+use crate::model::fused_pool::max_over_middle;
 use crate::model::norm::batch_norm_relu_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
@@ -37,15 +38,11 @@ impl GroupEncoder {
         let f = batch_norm_relu_rows(&self.first_bn, self.first.forward(f)); // [rows·M, h1]
         let f = self.second.forward(f); // [rows·M, h2]
         let h2 = f.dims()[1];
-        let global = f
-            .clone()
-            .reshape([rows, m, h2])
-            .max_dim(1)
-            .reshape([rows, h2]); // [rows, h2]
+        let global = max_over_middle(f.clone().reshape([rows, m, h2])); // [rows, h2]
         let f = batch_norm_relu_rows(&self.third_bn, self.third_layer(global, f, m)); // [rows·M, h3]
         let f = self.fourth.forward(f); // [rows·M, encoder_dim]
         let dim = f.dims()[1];
-        f.reshape([rows, m, dim]).max_dim(1).squeeze_dim(1) // [rows, encoder_dim]
+        max_over_middle(f.reshape([rows, m, dim])) // [rows, encoder_dim]
     }
 
     /// The third Linear over [global, f_p] for every point p of a group, as global·W_g + f_p·W_f + b: the
