@@ -19,7 +19,7 @@ use burn::backend::{
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use super::host::{HostBuffers, PARALLEL_MIN};
+use super::host::{HostBuffers, PARALLEL_MIN, wide};
 
 /// Rows per parallel chunk.
 const CHUNK_ROWS: usize = 256;
@@ -66,7 +66,10 @@ fn column_sums(
     let run = |k: usize| {
         let first = k * CHUNK_ROWS;
         let mut sums = vec![0.0f32; width];
-        chunk(first, CHUNK_ROWS.min(rows_total - first), &mut sums);
+        wide(
+            #[inline(always)]
+            || chunk(first, CHUNK_ROWS.min(rows_total - first), &mut sums),
+        );
         sums
     };
     let add = |mut total: Vec<f64>, part: Vec<f32>| {
@@ -94,7 +97,12 @@ fn column_sums(
 fn fill_rows(rows_total: usize, c: usize, chunk: impl Fn(usize, &mut [f32]) + Sync) -> Vec<f32> {
     let mut out = vec![0.0f32; rows_total * c];
     let size = (CHUNK_ROWS * c).max(1);
-    let run = |(k, out): (usize, &mut [f32])| chunk(k * CHUNK_ROWS, out);
+    let run = |(k, out): (usize, &mut [f32])| {
+        wide(
+            #[inline(always)]
+            || chunk(k * CHUNK_ROWS, out),
+        )
+    };
     if out.len() < PARALLEL_MIN {
         out.chunks_mut(size).enumerate().for_each(run);
     } else {
@@ -140,29 +148,44 @@ fn forward_host(
     let per_row = |total: Vec<f64>| -> Vec<f32> {
         total.iter().map(|s| (s / n.max(1) as f64) as f32).collect()
     };
-    let mean = per_row(column_sums(n, c, |first, len, sums| {
-        for row in rows(x, c, first, len).chunks_exact(c) {
-            sums.iter_mut().zip(row).for_each(|(s, &v)| *s += v);
-        }
-    }));
-    let variance = per_row(column_sums(n, c, |first, len, sums| {
-        for row in rows(x, c, first, len).chunks_exact(c) {
-            for ((s, &v), &m) in sums.iter_mut().zip(row).zip(&mean[..c]) {
-                *s += (v - m) * (v - m);
+    let mean = per_row(column_sums(
+        n,
+        c,
+        #[inline(always)]
+        |first, len, sums| {
+            for row in rows(x, c, first, len).chunks_exact(c) {
+                sums.iter_mut().zip(row).for_each(|(s, &v)| *s += v);
             }
-        }
-    }));
+        },
+    ));
+    let variance = per_row(column_sums(
+        n,
+        c,
+        #[inline(always)]
+        |first, len, sums| {
+            for row in rows(x, c, first, len).chunks_exact(c) {
+                for ((s, &v), &m) in sums.iter_mut().zip(row).zip(&mean[..c]) {
+                    *s += (v - m) * (v - m);
+                }
+            }
+        },
+    ));
     let affine = Affine::new(&mean, &variance, gamma, beta, epsilon);
     let (scale, shift) = (&affine.scale[..c], &affine.shift[..c]);
-    let y = fill_rows(n, c, |first, out| {
-        let x = &x[first * c..first * c + out.len()];
-        for (out, x) in out.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
-            for ((o, &v), (&a, &b)) in out.iter_mut().zip(x).zip(scale.iter().zip(shift)) {
-                let y = v * a + b;
-                *o = if relu & (y <= 0.0) { 0.0 } else { y };
+    let y = fill_rows(
+        n,
+        c,
+        #[inline(always)]
+        |first, out| {
+            let x = &x[first * c..first * c + out.len()];
+            for (out, x) in out.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
+                for ((o, &v), (&a, &b)) in out.iter_mut().zip(x).zip(scale.iter().zip(shift)) {
+                    let y = v * a + b;
+                    *o = if relu & (y <= 0.0) { 0.0 } else { y };
+                }
             }
-        }
-    });
+        },
+    );
     (y, mean, variance)
 }
 
@@ -188,45 +211,55 @@ fn backward_host(
     } = &affine;
     let (scale, shift, mean, inv_std) = (&scale[..c], &shift[..c], &mean[..c], &inv_std[..c]);
     // Per column, Σ g then Σ g · x̂, g the gradient that passed ReLU.
-    let sums = column_sums(n, 2 * c, |first, len, sums| {
-        let (xs, gs) = (rows(x, c, first, len), rows(grad, c, first, len));
-        let (sum_g, sum_gx) = sums.split_at_mut(c);
-        for (x, g) in xs.chunks_exact(c).zip(gs.chunks_exact(c)) {
-            let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
-            let totals = sum_g.iter_mut().zip(sum_gx.iter_mut());
-            for ((((&v, &g), (&a, &b)), (sg, sgx)), (&m, &s)) in
-                columns.zip(totals).zip(mean.iter().zip(inv_std))
-            {
-                let g = if relu & (v * a + b <= 0.0) { 0.0 } else { g };
-                *sg += g;
-                *sgx += g * (v - m) * s;
+    let sums = column_sums(
+        n,
+        2 * c,
+        #[inline(always)]
+        |first, len, sums| {
+            let (xs, gs) = (rows(x, c, first, len), rows(grad, c, first, len));
+            let (sum_g, sum_gx) = sums.split_at_mut(c);
+            for (x, g) in xs.chunks_exact(c).zip(gs.chunks_exact(c)) {
+                let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
+                let totals = sum_g.iter_mut().zip(sum_gx.iter_mut());
+                for ((((&v, &g), (&a, &b)), (sg, sgx)), (&m, &s)) in
+                    columns.zip(totals).zip(mean.iter().zip(inv_std))
+                {
+                    let g = if relu & (v * a + b <= 0.0) { 0.0 } else { g };
+                    *sg += g;
+                    *sgx += g * (v - m) * s;
+                }
             }
-        }
-    });
+        },
+    );
     let d_beta: Vec<f32> = sums[..c].iter().map(|&s| s as f32).collect();
     let d_gamma: Vec<f32> = sums[c..].iter().map(|&s| s as f32).collect();
     let count = n.max(1) as f32;
     let mean_g: Vec<f32> = d_beta.iter().map(|s| s / count).collect();
     let mean_gx: Vec<f32> = d_gamma.iter().map(|s| s / count).collect();
     let (mean_g, mean_gx) = (&mean_g[..c], &mean_gx[..c]);
-    let d_x = fill_rows(n, c, |first, out| {
-        let len = out.len() / c.max(1);
-        let (xs, gs) = (rows(x, c, first, len), rows(grad, c, first, len));
-        for ((out, x), g) in out
-            .chunks_exact_mut(c)
-            .zip(xs.chunks_exact(c))
-            .zip(gs.chunks_exact(c))
-        {
-            let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
-            let stats = mean.iter().zip(inv_std).zip(mean_g.iter().zip(mean_gx));
-            for ((o, ((&v, &g), (&a, &b))), ((&m, &s), (&mg, &mgx))) in
-                out.iter_mut().zip(columns).zip(stats)
+    let d_x = fill_rows(
+        n,
+        c,
+        #[inline(always)]
+        |first, out| {
+            let len = out.len() / c.max(1);
+            let (xs, gs) = (rows(x, c, first, len), rows(grad, c, first, len));
+            for ((out, x), g) in out
+                .chunks_exact_mut(c)
+                .zip(xs.chunks_exact(c))
+                .zip(gs.chunks_exact(c))
             {
-                let g = if relu & (v * a + b <= 0.0) { 0.0 } else { g };
-                *o = a * (g - mg - (v - m) * s * mgx);
+                let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
+                let stats = mean.iter().zip(inv_std).zip(mean_g.iter().zip(mean_gx));
+                for ((o, ((&v, &g), (&a, &b))), ((&m, &s), (&mg, &mgx))) in
+                    out.iter_mut().zip(columns).zip(stats)
+                {
+                    let g = if relu & (v * a + b <= 0.0) { 0.0 } else { g };
+                    *o = a * (g - mg - (v - m) * s * mgx);
+                }
             }
-        }
-    });
+        },
+    );
     (d_x, d_gamma, d_beta)
 }
 

@@ -17,7 +17,7 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extensio
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use super::host::{HostBuffers, PARALLEL_MIN};
+use super::host::{HostBuffers, PARALLEL_MIN, wide};
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedPoolBackend: Backend {
@@ -30,14 +30,19 @@ fn max_host(x: &[f32], [rows, m, c]: [usize; 3]) -> (Vec<f32>, Vec<u32>) {
     let mut values = vec![0.0f32; rows * c];
     let mut args = vec![0u32; rows * c];
     let row = |((values, args), block): ((&mut [f32], &mut [u32]), &[f32])| {
-        values.copy_from_slice(&block[..c]);
-        for (p, point) in block.chunks_exact(c).enumerate().skip(1) {
-            for ((v, a), &x) in values.iter_mut().zip(args.iter_mut()).zip(point) {
-                let more = x > *v;
-                *v = if more { x } else { *v };
-                *a = if more { p as u32 } else { *a };
-            }
-        }
+        wide(
+            #[inline(always)]
+            || {
+                values.copy_from_slice(&block[..c]);
+                for (p, point) in block.chunks_exact(c).enumerate().skip(1) {
+                    for ((v, a), &x) in values.iter_mut().zip(args.iter_mut()).zip(point) {
+                        let more = x > *v;
+                        *v = if more { x } else { *v };
+                        *a = if more { p as u32 } else { *a };
+                    }
+                }
+            },
+        )
     };
     if rows * m * c == 0 {
         return (values, args);
@@ -63,7 +68,9 @@ fn scatter_host(grad: &[f32], args: &[u32], [rows, m, c]: [usize; 3]) -> Vec<f32
     }
     let row = |(block, (grad, args)): (&mut [f32], (&[f32], &[u32]))| {
         for (j, (&g, &a)) in grad.iter().zip(args).enumerate() {
-            block[a as usize * c + j] = g;
+            if let Some(slot) = block.get_mut(a as usize * c + j) {
+                *slot = g;
+            }
         }
     };
     if out.len() < PARALLEL_MIN {
