@@ -35,20 +35,6 @@ pub trait FusedNormBackend: Backend {
         epsilon: f64,
         relu: bool,
     ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>);
-
-    /// The gradients of [`batch_norm_train`](Self::batch_norm_train)'s output for `x`, `gamma` and `beta`, from
-    /// the output's gradient `grad` and the forward's inputs and statistics.
-    #[allow(clippy::too_many_arguments)]
-    fn batch_norm_train_backward(
-        grad: FloatTensor<Self>,
-        x: FloatTensor<Self>,
-        gamma: FloatTensor<Self>,
-        beta: FloatTensor<Self>,
-        mean: FloatTensor<Self>,
-        variance: FloatTensor<Self>,
-        epsilon: f64,
-        relu: bool,
-    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>);
 }
 
 /// Rows `first..first + len` of a row-major [rows, c] buffer.
@@ -263,6 +249,59 @@ fn backward_host(
     (d_x, d_gamma, d_beta)
 }
 
+/// The forward on a CPU backend's buffers.
+fn forward_on<B: HostBuffers>(
+    x: FloatTensor<B>,
+    gamma: FloatTensor<B>,
+    beta: FloatTensor<B>,
+    epsilon: f64,
+    relu: bool,
+) -> (FloatTensor<B>, FloatTensor<B>, FloatTensor<B>) {
+    let (y, shape, mean, variance) = B::with_values(&x, |shape, x| {
+        B::with_values(&gamma, |_, gamma| {
+            B::with_values(&beta, |_, beta| {
+                let (y, m, v) = forward_host(x, shape[1], gamma, beta, epsilon, relu);
+                (y, shape.to_vec(), m, v)
+            })
+        })
+    });
+    let c = shape[1];
+    (
+        B::from_values(y, shape),
+        B::from_values(mean, vec![c]),
+        B::from_values(variance, vec![c]),
+    )
+}
+
+/// The gradients for x, γ and β on a CPU backend's buffers, from the output's gradient and what forward saved.
+fn backward_on<B: HostBuffers>(
+    grad: FloatTensor<B>,
+    saved: SavedNorm<B>,
+) -> (FloatTensor<B>, FloatTensor<B>, FloatTensor<B>) {
+    let (x, gamma, beta, mean, variance, epsilon, relu) = saved;
+    let values = |t: &FloatTensor<B>| B::with_values(t, |_, v| v.to_vec());
+    let (gamma, beta, mean, variance) = (
+        values(&gamma),
+        values(&beta),
+        values(&mean),
+        values(&variance),
+    );
+    let (shape, d_x, d_gamma, d_beta) = B::with_values(&x, |shape, x| {
+        B::with_values(&grad, |_, grad| {
+            let (d_x, d_gamma, d_beta) = backward_host(
+                grad, x, shape[1], &gamma, &beta, &mean, &variance, epsilon, relu,
+            );
+            (shape.to_vec(), d_x, d_gamma, d_beta)
+        })
+    });
+    let c = shape[1];
+    (
+        B::from_values(d_x, shape),
+        B::from_values(d_gamma, vec![c]),
+        B::from_values(d_beta, vec![c]),
+    )
+}
+
 /// Both CPU backends, through [`HostBuffers`].
 macro_rules! host_impl {
     ($backend:ty) => {
@@ -274,54 +313,7 @@ macro_rules! host_impl {
                 epsilon: f64,
                 relu: bool,
             ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
-                let (y, shape, mean, variance) = Self::with_values(&x, |shape, x| {
-                    let c = shape[1];
-                    Self::with_values(&gamma, |_, gamma| {
-                        Self::with_values(&beta, |_, beta| {
-                            let (y, m, v) = forward_host(x, c, gamma, beta, epsilon, relu);
-                            (y, shape.to_vec(), m, v)
-                        })
-                    })
-                });
-                let c = shape[1];
-                (
-                    Self::from_values(y, shape),
-                    Self::from_values(mean, vec![c]),
-                    Self::from_values(variance, vec![c]),
-                )
-            }
-
-            fn batch_norm_train_backward(
-                grad: FloatTensor<Self>,
-                x: FloatTensor<Self>,
-                gamma: FloatTensor<Self>,
-                beta: FloatTensor<Self>,
-                mean: FloatTensor<Self>,
-                variance: FloatTensor<Self>,
-                epsilon: f64,
-                relu: bool,
-            ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
-                let values = |t: &FloatTensor<Self>| Self::with_values(t, |_, v| v.to_vec());
-                let (gamma, beta, mean, variance) = (
-                    values(&gamma),
-                    values(&beta),
-                    values(&mean),
-                    values(&variance),
-                );
-                let (shape, d_x, d_gamma, d_beta) = Self::with_values(&x, |shape, x| {
-                    Self::with_values(&grad, |_, grad| {
-                        let (d_x, d_gamma, d_beta) = backward_host(
-                            grad, x, shape[1], &gamma, &beta, &mean, &variance, epsilon, relu,
-                        );
-                        (shape.to_vec(), d_x, d_gamma, d_beta)
-                    })
-                });
-                let c = shape[1];
-                (
-                    Self::from_values(d_x, shape),
-                    Self::from_values(d_gamma, vec![c]),
-                    Self::from_values(d_beta, vec![c]),
-                )
+                forward_on::<Self>(x, gamma, beta, epsilon, relu)
             }
         }
     };
@@ -345,15 +337,12 @@ type SavedNorm<B> = (
     bool,
 );
 
-impl<B: Backend + FusedNormBackend> Backward<B, 3> for BatchNormBackward {
+impl<B: HostBuffers> Backward<B, 3> for BatchNormBackward {
     type State = SavedNorm<B>;
 
     fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
-        let (x, gamma, beta, mean, variance, epsilon, relu) = ops.state;
         let grad = grads.consume::<B>(&ops.node);
-        let (d_x, d_gamma, d_beta) = <B as FusedNormBackend>::batch_norm_train_backward(
-            grad, x, gamma, beta, mean, variance, epsilon, relu,
-        );
+        let (d_x, d_gamma, d_beta) = backward_on::<B>(grad, ops.state);
         let [node_x, node_gamma, node_beta] = ops.parents;
         for (node, g) in [(node_x, d_x), (node_gamma, d_gamma), (node_beta, d_beta)] {
             if let Some(node) = node {
@@ -363,7 +352,7 @@ impl<B: Backend + FusedNormBackend> Backward<B, 3> for BatchNormBackward {
     }
 }
 
-impl<B: Backend + FusedNormBackend, C: CheckpointStrategy> FusedNormBackend for Autodiff<B, C> {
+impl<B: FusedNormBackend + HostBuffers, C: CheckpointStrategy> FusedNormBackend for Autodiff<B, C> {
     fn batch_norm_train(
         x: FloatTensor<Self>,
         gamma: FloatTensor<Self>,
@@ -400,32 +389,6 @@ impl<B: Backend + FusedNormBackend, C: CheckpointStrategy> FusedNormBackend for 
             OpsKind::UnTracked(prep) => prep.finish(y),
         };
         (output, mean_out, variance_out)
-    }
-
-    /// Untracked: a gradient of this backward is not needed.
-    fn batch_norm_train_backward(
-        grad: FloatTensor<Self>,
-        x: FloatTensor<Self>,
-        gamma: FloatTensor<Self>,
-        beta: FloatTensor<Self>,
-        mean: FloatTensor<Self>,
-        variance: FloatTensor<Self>,
-        epsilon: f64,
-        relu: bool,
-    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
-        let inner = Self::inner;
-        let (d_x, d_gamma, d_beta) = <B as FusedNormBackend>::batch_norm_train_backward(
-            inner(grad),
-            inner(x),
-            inner(gamma),
-            inner(beta),
-            inner(mean),
-            inner(variance),
-            epsilon,
-            relu,
-        );
-        let outer = Self::from_inner;
-        (outer(d_x), outer(d_gamma), outer(d_beta))
     }
 }
 
