@@ -4,6 +4,7 @@ pub mod asdf;
 pub mod chamfer;
 pub mod dvae;
 pub mod edge_update;
+pub mod fused_group_norm;
 pub mod fused_norm;
 pub mod fused_pool;
 pub mod gine;

@@ -9,6 +9,7 @@
 use burn::nn::{BatchNorm, GroupNorm};
 use burn::prelude::*;
 
+use super::fused_group_norm::group_norm_leaky;
 use super::fused_norm::batch_norm_train;
 
 /// `norm` applied to `x` ([rows, C]); returns [rows, C].
@@ -41,6 +42,26 @@ fn normalise(norm: &BatchNorm, x: Tensor<2>, relu: bool) -> Tensor<2> {
     update(&norm.running_mean, mean);
     update(&norm.running_var, variance);
     output
+}
+
+/// LeakyReLU(`norm`(`x`)) with `slope`, one op ([`super::fused_group_norm`]) where `norm` is affine, as every
+/// GroupNorm here is.
+pub fn group_norm_leaky_rows(norm: &GroupNorm, x: Tensor<3>, slope: f64) -> Tensor<3> {
+    match (&norm.gamma, &norm.beta) {
+        (Some(gamma), Some(beta)) if norm.affine => group_norm_leaky(
+            x,
+            gamma.val(),
+            beta.val(),
+            norm.num_groups,
+            norm.epsilon,
+            slope,
+        ),
+        _ => {
+            // LeakyReLU as (1 − a) · ReLU(x) + a · x, which differentiates faster than Burn's masked select.
+            let y = group_norm_rows(norm, x);
+            burn::tensor::activation::relu(y.clone()) * (1.0 - slope) + y * slope
+        }
+    }
 }
 
 /// `norm` applied per sample to `x` ([batch, L, C]), as Burn's GroupNorm on [batch, C, L]; returns the same shape.

@@ -2,10 +2,9 @@
 
 use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 
 use crate::model::fused_pool::max_over_middle;
-use crate::model::norm::group_norm_rows;
+use crate::model::norm::group_norm_leaky_rows;
 
 /// One EdgeConv: for each centre and each of its k neighbours, [x_j − x_i, x_i] through a kernel-1 Conv2d
 /// (a Linear), GroupNorm(4), LeakyReLU(0.2), then the max over neighbours.
@@ -38,8 +37,8 @@ impl EdgeConv {
         let g = rows / batch;
         let h = self.edge_features(x, neighbours, k); // [rows·k, out]
         let out = h.dims()[1];
-        let h = group_norm_rows(&self.norm, h.reshape([batch, g * k, out])); // [batch, G·k, out]
-        max_over_middle(leaky_relu(h, 0.2).reshape([rows, k, out])) // [rows, out]
+        let h = group_norm_leaky_rows(&self.norm, h.reshape([batch, g * k, out]), SLOPE); // [batch, G·k, out]
+        max_over_middle(h.reshape([rows, k, out])) // [rows, out]
     }
 
     /// The Linear over [x_j − x_i, x_i] for every centre i and neighbour j, as x_j·W_d + x_i·(W_c − W_d): both
@@ -61,11 +60,8 @@ impl EdgeConv {
     }
 }
 
-/// LeakyReLU as (1 − a) · ReLU(x) + a · x: the same function as Burn's `leaky_relu`, which selects through a mask,
-/// and faster forward plus backward at [8192, 64]: 8.4 → 1.8 ms on flex, 5.9 → 4.0 ms on ndarray.
-fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f64) -> Tensor<D> {
-    relu(x.clone()) * (1.0 - slope) + x * slope
-}
+/// Point-BERT's LeakyReLU slope after every GroupNorm.
+const SLOPE: f64 = 0.2;
 
 /// The output layer's weight, [output, 18w], row-major: a copy for inference, where one cloud's 64 rows meet
 /// Point-BERT's [2304, 8192] weight. The product as (Wᵀ · fᵀ)ᵀ with Wᵀ contiguous took 12.5 ms on flex where f · W
@@ -135,10 +131,7 @@ impl Dgcnn {
             None => self.output.forward(f),
         }; // [rows, output]
         let out = f.dims()[1];
-        leaky_relu(
-            group_norm_rows(&self.output_norm, f.reshape([batch, g, out])),
-            0.2,
-        )
+        group_norm_leaky_rows(&self.output_norm, f.reshape([batch, g, out]), SLOPE)
     }
 }
 
