@@ -19,7 +19,9 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extensio
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use super::host::{HostBuffers, PARALLEL_MIN, wide};
+use super::host::{
+    HostBuffers, PARALLEL_MIN, column_sums, rows, squared_deviation_sums, value_sums, wide,
+};
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedGroupNormBackend: Backend {
@@ -59,30 +61,11 @@ impl Layout {
     }
 }
 
-/// Per-sample group statistics: mean and 1/σ, [batch · G] each.
+/// Per-sample group statistics, expanded to each channel of its group: mean and 1/σ, [batch · C] each.
 #[derive(Debug, Clone)]
 struct Stats {
     mean: Vec<f32>,
     inv_std: Vec<f32>,
-}
-
-/// Per channel of one sample: Σ over its rows of `term(value, channel)`, as f64.
-fn channel_sums(x: &[f32], c: usize, term: impl Fn(f32, usize) -> f32) -> Vec<f64> {
-    let mut sums = vec![0.0f32; c];
-    let mut total = vec![0.0f64; c];
-    // f32 within 256 rows, f64 across them.
-    for block in x.chunks(256 * c.max(1)) {
-        for row in block.chunks_exact(c) {
-            for (j, (s, &v)) in sums.iter_mut().zip(row).enumerate() {
-                *s += term(v, j);
-            }
-        }
-        for (t, s) in total.iter_mut().zip(sums.iter_mut()) {
-            *t += *s as f64;
-            *s = 0.0;
-        }
-    }
-    total
 }
 
 /// One sample's group mean and 1/σ, expanded per channel.
@@ -96,14 +79,8 @@ fn sample_stats(x: &[f32], layout: &Layout) -> (Vec<f32>, Vec<f32>) {
         }
         out
     };
-    let mean = per_group(wide(
-        #[inline(always)]
-        || channel_sums(x, c, |v, _| v),
-    ));
-    let variance = per_group(wide(
-        #[inline(always)]
-        || channel_sums(x, c, |v, j| (v - mean[j]) * (v - mean[j])),
-    ));
+    let mean = per_group(value_sums(x, c));
+    let variance = per_group(squared_deviation_sums(x, c, &mean));
     let inv_std = variance
         .iter()
         .map(|&v| (1.0 / (v as f64 + layout.epsilon).sqrt()) as f32)
@@ -135,13 +112,21 @@ fn each_sample<T: Send>(
     (out, results)
 }
 
+/// Per channel of one sample: the factor and offset that normalise and scale, `y = x · scale + shift`.
+fn affine(mean: &[f32], inv_std: &[f32], gamma: &[f32], beta: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let scale: Vec<f32> = inv_std.iter().zip(gamma).map(|(s, g)| s * g).collect();
+    let shift = (0..scale.len())
+        .map(|j| beta[j] - mean[j] * scale[j])
+        .collect();
+    (scale, shift)
+}
+
 fn forward_host(x: &[f32], gamma: &[f32], beta: &[f32], layout: &Layout) -> (Vec<f32>, Stats) {
     let c = layout.channels;
     let (gamma, beta, slope) = (&gamma[..c], &beta[..c], layout.slope);
     let (y, stats) = each_sample(x, layout, |_, x, out| {
         let (mean, inv_std) = sample_stats(x, layout);
-        let scale: Vec<f32> = inv_std.iter().zip(gamma).map(|(s, g)| s * g).collect();
-        let shift: Vec<f32> = (0..c).map(|j| beta[j] - mean[j] * scale[j]).collect();
+        let (scale, shift) = affine(&mean, &inv_std, gamma, beta);
         let (scale, shift) = (&scale[..c], &shift[..c]);
         wide(
             #[inline(always)]
@@ -154,11 +139,9 @@ fn forward_host(x: &[f32], gamma: &[f32], beta: &[f32], layout: &Layout) -> (Vec
                 }
             },
         );
-        let step = layout.group_size().max(1);
-        let group = |v: &[f32]| v.iter().step_by(step).copied().collect::<Vec<_>>();
-        (group(&mean), group(&inv_std))
+        (mean, inv_std)
     });
-    let (mean, inv_std) = stats.into_iter().unzip::<_, _, Vec<_>, Vec<_>>();
+    let (mean, inv_std): (Vec<_>, Vec<_>) = stats.into_iter().unzip();
     let stats = Stats {
         mean: mean.concat(),
         inv_std: inv_std.concat(),
@@ -175,53 +158,45 @@ fn backward_host(
     stats: &Stats,
     layout: &Layout,
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
-    let (c, size, groups) = (layout.channels, layout.group_size(), layout.groups);
+    let (n, c, size) = (layout.len, layout.channels, layout.group_size());
     let (gamma, beta, slope) = (&gamma[..c], &beta[..c], layout.slope);
     let sample = layout.sample();
     let (d_x, sums) = each_sample(x, layout, |b, x, out| {
         let g = &grad[b * sample..(b + 1) * sample];
-        let expand = |v: &[f32]| -> Vec<f32> { (0..c).map(|j| v[b * groups + j / size]).collect() };
-        let (mean, inv_std) = (expand(&stats.mean), expand(&stats.inv_std));
-        let scale: Vec<f32> = inv_std.iter().zip(gamma).map(|(s, g)| s * g).collect();
-        let shift: Vec<f32> = (0..c).map(|j| beta[j] - mean[j] * scale[j]).collect();
-        let (mean, inv_std, scale, shift) = (&mean[..c], &inv_std[..c], &scale[..c], &shift[..c]);
+        let (mean, inv_std) = (
+            &stats.mean[b * c..(b + 1) * c],
+            &stats.inv_std[b * c..(b + 1) * c],
+        );
+        let (scale, shift) = affine(mean, inv_std, gamma, beta);
+        let (scale, shift) = (&scale[..c], &shift[..c]);
         // The gradient that passed the activation, at the pre-activation value.
         let passed = |v: f32, g: f32, a: f32, b: f32| if v * a + b < 0.0 { g * slope } else { g };
-        // Per channel: Σ g' and Σ g' · x̂.
-        let (mut sum_g, mut sum_gx) = (vec![0.0f64; c], vec![0.0f64; c]);
-        wide(
+        // Per channel, Σ g' then Σ g' · x̂.
+        let sums = column_sums(
+            n,
+            2 * c,
             #[inline(always)]
-            || {
-                let (mut sg, mut sgx) = (vec![0.0f32; c], vec![0.0f32; c]);
-                for (xs, gs) in x.chunks(256 * c).zip(g.chunks(256 * c)) {
-                    for (x, g) in xs.chunks_exact(c).zip(gs.chunks_exact(c)) {
-                        let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
-                        let totals = sg.iter_mut().zip(sgx.iter_mut());
-                        for ((((&v, &g), (&a, &b)), (s, sx)), (&m, &i)) in
-                            columns.zip(totals).zip(mean.iter().zip(inv_std))
-                        {
-                            let g = passed(v, g, a, b);
-                            *s += g;
-                            *sx += g * (v - m) * i;
-                        }
-                    }
-                    for (((t, tx), s), sx) in sum_g
-                        .iter_mut()
-                        .zip(sum_gx.iter_mut())
-                        .zip(&mut sg)
-                        .zip(&mut sgx)
+            |first, len, sums| {
+                let (xs, gs) = (rows(x, c, first, len), rows(g, c, first, len));
+                let (sum_g, sum_gx) = sums.split_at_mut(c);
+                for (x, g) in xs.chunks_exact(c).zip(gs.chunks_exact(c)) {
+                    let columns = x.iter().zip(g).zip(scale.iter().zip(shift));
+                    let totals = sum_g.iter_mut().zip(sum_gx.iter_mut());
+                    for ((((&v, &g), (&a, &b)), (s, sx)), (&m, &i)) in
+                        columns.zip(totals).zip(mean.iter().zip(inv_std))
                     {
-                        *t += *s as f64;
-                        *tx += *sx as f64;
-                        (*s, *sx) = (0.0, 0.0);
+                        let g = passed(v, g, a, b);
+                        *s += g;
+                        *sx += g * (v - m) * i;
                     }
                 }
             },
         );
+        let (sum_g, sum_gx) = sums.split_at(c);
         // Per group: the means over its values of dx̂ = g' · γ and of dx̂ · x̂.
         let mut mean_d = vec![0.0f32; c];
         let mut mean_dx = vec![0.0f32; c];
-        for group in 0..groups {
+        for group in 0..layout.groups {
             let range = group * size..(group + 1) * size;
             let m1: f64 = range
                 .clone()
@@ -259,16 +234,15 @@ fn backward_host(
                 }
             },
         );
-        (sum_g, sum_gx)
+        sums
     });
-    let mut d_beta = vec![0.0f64; c];
-    let mut d_gamma = vec![0.0f64; c];
-    for (sum_g, sum_gx) in sums {
-        d_beta.iter_mut().zip(sum_g).for_each(|(t, s)| *t += s);
-        d_gamma.iter_mut().zip(sum_gx).for_each(|(t, s)| *t += s);
+    // Each sample's sums, Σ g' then Σ g' · x̂ per channel, added over the batch: dβ and dγ.
+    let mut total = vec![0.0f64; 2 * c];
+    for sums in sums {
+        total.iter_mut().zip(sums).for_each(|(t, s)| *t += s);
     }
-    let f32s = |v: Vec<f64>| v.into_iter().map(|v| v as f32).collect();
-    (d_x, f32s(d_gamma), f32s(d_beta))
+    let f32s = |v: &[f64]| v.iter().map(|&v| v as f32).collect();
+    (d_x, f32s(&total[c..]), f32s(&total[..c]))
 }
 
 fn layout_of(shape: &[usize], groups: usize, epsilon: f64, slope: f64) -> Layout {
@@ -375,20 +349,20 @@ impl<B: FusedGroupNormBackend + HostBuffers, C: CheckpointStrategy> FusedGroupNo
         epsilon: f64,
         slope: f64,
     ) -> FloatTensor<Self> {
+        let (y, stats, layout) = forward_on::<B>(
+            x.primitive(),
+            gamma.primitive(),
+            beta.primitive(),
+            groups,
+            epsilon,
+            slope,
+        );
         match GroupNormBackward
             .prepare::<C>([x.node(), gamma.node(), beta.node()])
             .compute_bound()
             .stateful()
         {
             OpsKind::Tracked(prep) => {
-                let (y, stats, layout) = forward_on::<B>(
-                    x.primitive(),
-                    gamma.primitive(),
-                    beta.primitive(),
-                    groups,
-                    epsilon,
-                    slope,
-                );
                 let saved = (
                     x.into_primitive(),
                     gamma.into_primitive(),
@@ -398,17 +372,7 @@ impl<B: FusedGroupNormBackend + HostBuffers, C: CheckpointStrategy> FusedGroupNo
                 );
                 prep.finish(saved, y)
             }
-            OpsKind::UnTracked(prep) => {
-                let (y, _, _) = forward_on::<B>(
-                    x.primitive(),
-                    gamma.primitive(),
-                    beta.primitive(),
-                    groups,
-                    epsilon,
-                    slope,
-                );
-                prep.finish(y)
-            }
+            OpsKind::UnTracked(prep) => prep.finish(y),
         }
     }
 }
@@ -439,15 +403,6 @@ mod tests {
     use burn::nn::GroupNormConfig;
     use burn::tensor::activation::relu;
     use rand::{RngExt, SeedableRng};
-
-    fn close<const D: usize>(ours: Tensor<D>, reference: Tensor<D>, relative: f32) {
-        assert_eq!(ours.dims(), reference.dims());
-        let ours: Vec<f32> = ours.into_data().try_to_vec_as().unwrap();
-        let reference: Vec<f32> = reference.into_data().try_to_vec_as().unwrap();
-        for (a, b) in ours.iter().zip(&reference) {
-            assert!((a - b).abs() <= relative * (1.0 + b.abs()), "{a} vs {b}");
-        }
-    }
 
     #[test]
     fn values_and_gradients_are_the_composed_group_norm_and_leaky_relu() {
@@ -490,17 +445,21 @@ mod tests {
                     group_norm_leaky(x.clone(), gamma.clone(), beta.clone(), 4, norm.epsilon, 0.2);
                 let pre = crate::model::norm::group_norm_rows(&norm, x.clone());
                 let reference = relu(pre.clone()) * 0.8 + pre * 0.2;
-                close(ours.clone(), reference.clone(), 1e-4);
+                crate::model::assert_close_relative(ours.clone(), reference.clone(), 1e-4);
 
                 let g_ours = (ours * w.clone()).sum().backward();
                 let g_ref = (reference * w).sum().backward();
-                close(x.grad(&g_ours).unwrap(), x.grad(&g_ref).unwrap(), 1e-3);
-                close(
+                crate::model::assert_close_relative(
+                    x.grad(&g_ours).unwrap(),
+                    x.grad(&g_ref).unwrap(),
+                    1e-3,
+                );
+                crate::model::assert_close_relative(
                     gamma.grad(&g_ours).unwrap(),
                     gamma.grad(&g_ref).unwrap(),
                     1e-4,
                 );
-                close(
+                crate::model::assert_close_relative(
                     beta.grad(&g_ours).unwrap(),
                     beta.grad(&g_ref).unwrap(),
                     1e-4,

@@ -17,12 +17,8 @@ use burn::backend::{
     Autodiff, AutodiffBackend, Backend, Dispatch, Flex, NdArray, backend_extension,
 };
 use burn::prelude::*;
-use rayon::prelude::*;
 
-use super::host::{HostBuffers, PARALLEL_MIN, wide};
-
-/// Rows per parallel chunk.
-const CHUNK_ROWS: usize = 256;
+use super::host::{HostBuffers, column_sums, fill_rows, rows, squared_deviation_sums, value_sums};
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedNormBackend: Backend {
@@ -35,66 +31,6 @@ pub trait FusedNormBackend: Backend {
         epsilon: f64,
         relu: bool,
     ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>);
-}
-
-/// Rows `first..first + len` of a row-major [rows, c] buffer.
-fn rows(buffer: &[f32], c: usize, first: usize, len: usize) -> &[f32] {
-    &buffer[first * c..(first + len) * c]
-}
-
-/// Column sums: `chunk(first_row, row_count, sums)` adds its rows' terms into `sums` ([width] f32, one chunk's
-/// rows), and the chunks' sums are added in f64.
-fn column_sums(
-    rows_total: usize,
-    width: usize,
-    chunk: impl Fn(usize, usize, &mut [f32]) + Sync,
-) -> Vec<f64> {
-    let run = |k: usize| {
-        let first = k * CHUNK_ROWS;
-        let mut sums = vec![0.0f32; width];
-        wide(
-            #[inline(always)]
-            || chunk(first, CHUNK_ROWS.min(rows_total - first), &mut sums),
-        );
-        sums
-    };
-    let add = |mut total: Vec<f64>, part: Vec<f32>| {
-        total.iter_mut().zip(part).for_each(|(t, p)| *t += p as f64);
-        total
-    };
-    let chunks = rows_total.div_ceil(CHUNK_ROWS);
-    if rows_total * width < PARALLEL_MIN {
-        return (0..chunks).map(run).fold(vec![0.0; width], add);
-    }
-    (0..chunks)
-        .into_par_iter()
-        .map(run)
-        .fold(|| vec![0.0; width], add)
-        .reduce(
-            || vec![0.0; width],
-            |mut a, b| {
-                a.iter_mut().zip(b).for_each(|(a, b)| *a += b);
-                a
-            },
-        )
-}
-
-/// A [rows, c] buffer written chunk by chunk: `chunk(first_row, out)` fills `out`, its rows.
-fn fill_rows(rows_total: usize, c: usize, chunk: impl Fn(usize, &mut [f32]) + Sync) -> Vec<f32> {
-    let mut out = vec![0.0f32; rows_total * c];
-    let size = (CHUNK_ROWS * c).max(1);
-    let run = |(k, out): (usize, &mut [f32])| {
-        wide(
-            #[inline(always)]
-            || chunk(k * CHUNK_ROWS, out),
-        )
-    };
-    if out.len() < PARALLEL_MIN {
-        out.chunks_mut(size).enumerate().for_each(run);
-    } else {
-        out.par_chunks_mut(size).enumerate().for_each(run);
-    }
-    out
 }
 
 /// Per column: the factor and offset that normalise and scale, `y = x · scale + shift`.
@@ -134,28 +70,8 @@ fn forward_host(
     let per_row = |total: Vec<f64>| -> Vec<f32> {
         total.iter().map(|s| (s / n.max(1) as f64) as f32).collect()
     };
-    let mean = per_row(column_sums(
-        n,
-        c,
-        #[inline(always)]
-        |first, len, sums| {
-            for row in rows(x, c, first, len).chunks_exact(c) {
-                sums.iter_mut().zip(row).for_each(|(s, &v)| *s += v);
-            }
-        },
-    ));
-    let variance = per_row(column_sums(
-        n,
-        c,
-        #[inline(always)]
-        |first, len, sums| {
-            for row in rows(x, c, first, len).chunks_exact(c) {
-                for ((s, &v), &m) in sums.iter_mut().zip(row).zip(&mean[..c]) {
-                    *s += (v - m) * (v - m);
-                }
-            }
-        },
-    ));
+    let mean = per_row(value_sums(x, c));
+    let variance = per_row(squared_deviation_sums(x, c, &mean));
     let affine = Affine::new(&mean, &variance, gamma, beta, epsilon);
     let (scale, shift) = (&affine.scale[..c], &affine.shift[..c]);
     let y = fill_rows(
@@ -432,17 +348,6 @@ mod tests {
         if act { relu(y) } else { y }
     }
 
-    /// Within `relative` of the reference, relative to its magnitude: γ's and β's gradients are sums over every
-    /// row, and the reference adds them in f32.
-    fn close<const D: usize>(ours: Tensor<D>, reference: Tensor<D>, relative: f32) {
-        assert_eq!(ours.dims(), reference.dims());
-        let ours: Vec<f32> = ours.into_data().try_to_vec_as().unwrap();
-        let reference: Vec<f32> = reference.into_data().try_to_vec_as().unwrap();
-        for (a, b) in ours.iter().zip(&reference) {
-            assert!((a - b).abs() <= relative * (1.0 + b.abs()), "{a} vs {b}");
-        }
-    }
-
     #[test]
     fn values_statistics_and_gradients_are_the_composed_forms() {
         for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
@@ -467,10 +372,14 @@ mod tests {
                 let (ours, mean, variance) =
                     batch_norm_train(x.clone(), gamma.clone(), beta.clone(), 1e-4, act);
                 let reference = composed(x.clone(), gamma.clone(), beta.clone(), 1e-4, act);
-                close(ours.clone(), reference.clone(), 1e-4);
-                close(mean.reshape([1, c]), x.clone().mean_dim(0), 1e-5);
+                crate::model::assert_close_relative(ours.clone(), reference.clone(), 1e-4);
+                crate::model::assert_close_relative(
+                    mean.reshape([1, c]),
+                    x.clone().mean_dim(0),
+                    1e-5,
+                );
                 let centred = x.clone() - x.clone().mean_dim(0);
-                close(
+                crate::model::assert_close_relative(
                     variance.reshape([1, c]),
                     centred.powi_scalar(2).mean_dim(0),
                     1e-4,
@@ -478,9 +387,13 @@ mod tests {
 
                 let g_ours = (ours * weight.clone()).sum().backward();
                 let g_ref = (reference * weight).sum().backward();
-                close(x.grad(&g_ours).unwrap(), x.grad(&g_ref).unwrap(), 1e-4);
+                crate::model::assert_close_relative(
+                    x.grad(&g_ours).unwrap(),
+                    x.grad(&g_ref).unwrap(),
+                    1e-4,
+                );
                 for p in [&gamma, &beta] {
-                    close(
+                    crate::model::assert_close_relative(
                         p.grad(&g_ours).unwrap().reshape([1, c]),
                         p.grad(&g_ref).unwrap().reshape([1, c]),
                         1e-4,

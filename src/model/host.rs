@@ -9,9 +9,13 @@ use burn::backend::ndarray::NdArrayTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Flex, NdArray};
 use burn::prelude::*;
+use rayon::prelude::*;
 
 /// Below this many values a pass runs on the calling thread, where waking a second one costs more than the pass.
 pub const PARALLEL_MIN: usize = 1 << 17;
+
+/// Rows per parallel chunk of [`column_sums`] and [`fill_rows`]; sums within a chunk are f32, across them f64.
+const CHUNK_ROWS: usize = 256;
 
 /// Host access to a CPU backend's f32 buffers, borrowed where they are contiguous f32 already.
 pub trait HostBuffers: Backend {
@@ -83,4 +87,100 @@ pub fn wide<R>(pass: impl FnOnce() -> R) -> R {
         }
     }
     pass()
+}
+
+/// Rows `first..first + len` of a row-major [rows, c] buffer.
+pub fn rows(buffer: &[f32], c: usize, first: usize, len: usize) -> &[f32] {
+    &buffer[first * c..(first + len) * c]
+}
+
+/// Column sums: `chunk(first_row, row_count, sums)` adds its rows' terms into `sums` ([width] f32, one chunk's
+/// rows), and the chunks' sums are added in f64.
+pub fn column_sums(
+    rows_total: usize,
+    width: usize,
+    chunk: impl Fn(usize, usize, &mut [f32]) + Sync,
+) -> Vec<f64> {
+    let run = |k: usize| {
+        let first = k * CHUNK_ROWS;
+        let mut sums = vec![0.0f32; width];
+        wide(
+            #[inline(always)]
+            || chunk(first, CHUNK_ROWS.min(rows_total - first), &mut sums),
+        );
+        sums
+    };
+    let add = |mut total: Vec<f64>, part: Vec<f32>| {
+        total.iter_mut().zip(part).for_each(|(t, p)| *t += p as f64);
+        total
+    };
+    let chunks = rows_total.div_ceil(CHUNK_ROWS);
+    if rows_total * width < PARALLEL_MIN {
+        return (0..chunks).map(run).fold(vec![0.0; width], add);
+    }
+    (0..chunks)
+        .into_par_iter()
+        .map(run)
+        .fold(|| vec![0.0; width], add)
+        .reduce(
+            || vec![0.0; width],
+            |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(a, b)| *a += b);
+                a
+            },
+        )
+}
+
+/// A [rows, c] buffer written chunk by chunk: `chunk(first_row, out)` fills `out`, its rows.
+pub fn fill_rows(
+    rows_total: usize,
+    c: usize,
+    chunk: impl Fn(usize, &mut [f32]) + Sync,
+) -> Vec<f32> {
+    let mut out = vec![0.0f32; rows_total * c];
+    let size = (CHUNK_ROWS * c).max(1);
+    let run = |(k, out): (usize, &mut [f32])| {
+        wide(
+            #[inline(always)]
+            || chunk(k * CHUNK_ROWS, out),
+        )
+    };
+    if out.len() < PARALLEL_MIN {
+        out.chunks_mut(size).enumerate().for_each(run);
+    } else {
+        out.par_chunks_mut(size).enumerate().for_each(run);
+    }
+    out
+}
+
+/// Per column of `x` ([rows, c]), Σ x.
+pub fn value_sums(x: &[f32], c: usize) -> Vec<f64> {
+    column_sums(
+        x.len() / c.max(1),
+        c,
+        #[inline(always)]
+        |first, len, sums| {
+            for row in rows(x, c, first, len).chunks_exact(c) {
+                sums.iter_mut().zip(row).for_each(|(s, &v)| *s += v);
+            }
+        },
+    )
+}
+
+/// Per column of `x` ([rows, c]), Σ (x − centre)², `centre` one value per column: the two-pass variance's
+/// second pass.
+pub fn squared_deviation_sums(x: &[f32], c: usize, centre: &[f32]) -> Vec<f64> {
+    let centre = &centre[..c];
+    column_sums(
+        x.len() / c.max(1),
+        c,
+        #[inline(always)]
+        |first, len, sums| {
+            for row in rows(x, c, first, len).chunks_exact(c) {
+                for ((s, &v), &m) in sums.iter_mut().zip(row).zip(centre) {
+                    *s += (v - m) * (v - m);
+                }
+            }
+        },
+    )
 }

@@ -29,3 +29,19 @@ pub(crate) fn assert_close<const D: usize>(
         assert!((a - b).abs() < tolerance, "{a} vs {b}");
     }
 }
+
+/// As [`assert_close`], within `relative` of each reference value's magnitude (1 + |b|): for sums over many rows,
+/// which the reference adds in f32.
+#[cfg(test)]
+pub(crate) fn assert_close_relative<const D: usize>(
+    ours: burn::prelude::Tensor<D>,
+    reference: burn::prelude::Tensor<D>,
+    relative: f32,
+) {
+    assert_eq!(ours.dims(), reference.dims());
+    let ours: Vec<f32> = ours.into_data().try_to_vec_as().unwrap();
+    let reference: Vec<f32> = reference.into_data().try_to_vec_as().unwrap();
+    for (a, b) in ours.iter().zip(&reference) {
+        assert!((a - b).abs() <= relative * (1.0 + b.abs()), "{a} vs {b}");
+    }
+}
