@@ -6,7 +6,11 @@ use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::sigmoid;
 
-use super::gine::split_edge_index;
+use std::sync::Arc;
+
+use super::fused_linear::linear_rows;
+use super::fused_message::EdgeList;
+use super::fused_pair_linear::pair_linear;
 use super::norm::{batch_norm_relu_rows, batch_norm_rows};
 
 /// χ_ij's layout.
@@ -65,12 +69,12 @@ impl EdgeUpdate {
         edge_attr: Tensor<2>,
         pairs: Option<Tensor<2>>,
     ) -> Tensor<2> {
-        let (i, j) = split_edge_index(edge_index);
-        let mut h = self.first_layer(x, i, j, edge_attr, pairs);
+        let edges = Arc::new(EdgeList::new(&edge_index, x.dims()[0], false));
+        let mut h = self.first_layer(x, &edges, edge_attr, pairs);
         let last = self.layers.len() - 1;
         for (k, (layer, norm)) in self.layers.iter().zip(&self.norms).enumerate() {
             if k > 0 {
-                h = layer.forward(h);
+                h = linear_rows(layer, h);
             }
             h = if k < last {
                 batch_norm_relu_rows(norm, h)
@@ -87,31 +91,24 @@ impl EdgeUpdate {
 impl EdgeUpdate {
     /// The first Linear over [x_i, x_j, e_ij, g_ij], as W₁x_i + W₂x_j + W₃[e_ij, g_ij] + b: W₁x and W₂x are
     /// computed once per node and gathered per edge, the same math as the concatenation with about a third of its
-    /// multiply-adds (a graph of n parts has n(n − 1) edges). The weights are the one Linear's, split by rows.
+    /// multiply-adds (a graph of n parts has n(n − 1) edges). The weights are the one Linear's, split by rows;
+    /// [`pair_linear`] is the op.
     fn first_layer(
         &self,
         x: Tensor<2>,
-        i: Tensor<1, Int>,
-        j: Tensor<1, Int>,
+        edges: &Arc<EdgeList>,
         edge_attr: Tensor<2>,
         pairs: Option<Tensor<2>>,
     ) -> Tensor<2> {
         let layer = &self.layers[0];
-        let weight = layer.weight.val(); // [2·node_dim + 5 + pair_dim, hidden]
-        let [rows, hidden] = weight.dims();
-        let node_dim = x.dims()[1];
-        let w_i = weight.clone().narrow(0, 0, node_dim);
-        let w_j = weight.clone().narrow(0, node_dim, node_dim);
-        let w_e = weight.narrow(0, 2 * node_dim, rows - 2 * node_dim);
-        let mut edge = vec![edge_attr];
-        edge.extend(pairs);
-        let edge = Tensor::cat(edge, 1);
-        let mut h =
-            x.clone().matmul(w_i).select(0, i) + x.matmul(w_j).select(0, j) + edge.matmul(w_e);
-        if let Some(bias) = &layer.bias {
-            h = h + bias.val().reshape([1, hidden]);
-        }
-        h
+        let mut f = vec![edge_attr];
+        f.extend(pairs);
+        let f = Tensor::cat(f, 1);
+        let bias = match &layer.bias {
+            Some(bias) => bias.val(),
+            None => Tensor::zeros([layer.weight.dims()[1]], &x.device()),
+        };
+        pair_linear(x, f, layer.weight.val(), bias, edges)
     }
 }
 
@@ -120,23 +117,58 @@ mod tests {
     use super::*;
     use burn::tensor::Distribution;
 
+    /// Values and every gradient equal the one Linear over the concatenation, on both backends.
     #[test]
     fn the_factored_first_layer_is_the_concatenated_linear() {
-        let device = crate::device::DeviceChoice::Ndarray.device();
-        let net = EdgeUpdateConfig::new(6)
-            .with_hidden(8)
-            .with_pair_dim(3)
-            .init(&device);
-        let x = Tensor::<2>::random([4, 6], Distribution::Normal(0.0, 1.0), &device);
-        let e = Tensor::<2>::random([5, 5], Distribution::Normal(0.0, 1.0), &device);
-        let g = Tensor::<2>::random([5, 3], Distribution::Normal(0.0, 1.0), &device);
-        let i = Tensor::<1, Int>::from_ints([0, 1, 2, 3, 0], &device);
-        let j = Tensor::<1, Int>::from_ints([1, 2, 3, 0, 2], &device);
-        let factored = net.first_layer(x.clone(), i.clone(), j.clone(), e.clone(), Some(g.clone()));
-        let concatenated = net.layers[0].forward(Tensor::cat(
-            vec![x.clone().select(0, i), x.select(0, j), e, g],
-            1,
-        ));
-        crate::model::assert_close(factored, concatenated, 1e-5);
+        for choice in [
+            crate::device::DeviceChoice::Ndarray,
+            crate::device::DeviceChoice::Flex,
+        ] {
+            let device = choice.device().autodiff();
+            let net = EdgeUpdateConfig::new(6)
+                .with_hidden(8)
+                .with_pair_dim(3)
+                .init(&device);
+            let random = |shape: [usize; 2]| {
+                Tensor::<2>::random(shape, Distribution::Normal(0.0, 1.0), &device).require_grad()
+            };
+            let (x, e, g) = (random([4, 6]), random([5, 5]), random([5, 3]));
+            let index = Tensor::<2, Int>::from_ints([[0, 1, 2, 3, 0], [1, 2, 3, 0, 2]], &device);
+            let edges = Arc::new(EdgeList::new(&index, 4, false));
+            let factored = net.first_layer(x.clone(), &edges, e.clone(), Some(g.clone()));
+            let (i, j) = crate::model::gine::split_edge_index(index);
+            let concatenated = net.layers[0].forward(Tensor::cat(
+                vec![
+                    x.clone().select(0, i),
+                    x.clone().select(0, j),
+                    e.clone(),
+                    g.clone(),
+                ],
+                1,
+            ));
+            crate::model::assert_close(factored.clone(), concatenated.clone(), 1e-5);
+            let w = Tensor::<2>::random([5, 8], Distribution::Normal(0.0, 1.0), &device);
+            let ours = (factored * w.clone()).sum().backward();
+            let reference = (concatenated * w).sum().backward();
+            for t in [&x, &e, &g] {
+                crate::model::assert_close(
+                    t.grad(&ours).unwrap(),
+                    t.grad(&reference).unwrap(),
+                    1e-5,
+                );
+            }
+            let layer = &net.layers[0];
+            crate::model::assert_close(
+                layer.weight.grad(&ours).unwrap(),
+                layer.weight.grad(&reference).unwrap(),
+                1e-5,
+            );
+            let bias = layer.bias.as_ref().unwrap();
+            crate::model::assert_close(
+                bias.grad(&ours).unwrap(),
+                bias.grad(&reference).unwrap(),
+                1e-5,
+            );
+        }
     }
 }

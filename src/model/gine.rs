@@ -4,6 +4,10 @@
 //!
 //! Message, aggregate and update are separate methods, as in PyG's `gine_conv.py`.
 
+use std::sync::Arc;
+
+use super::fused_linear::linear_rows;
+use super::fused_message::{EdgeList, relu_message_sum};
 use super::norm::batch_norm_relu_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
@@ -69,7 +73,7 @@ impl GineConv {
     /// # Shapes
     /// `x_source`: [num_edges, input]; `edge_attr`: [num_edges, edge_dim]; returns [num_edges, input].
     pub fn message(&self, x_source: Tensor<2>, edge_attr: Tensor<2>) -> Tensor<2> {
-        relu(x_source + self.edge_lin.forward(edge_attr))
+        relu(x_source + linear_rows(&self.edge_lin, edge_attr))
     }
 
     /// Sum (or mean) of the messages arriving at each node, a scatter-add over targets.
@@ -109,8 +113,8 @@ impl GineConv {
     pub fn update(&self, x: Tensor<2>, aggregated: Tensor<2>) -> Tensor<2> {
         let one_plus_eps = self.eps.val().add_scalar(1.0).unsqueeze_dim::<2>(0); // [1, 1]
         let h = x * one_plus_eps + aggregated;
-        self.nn_second
-            .forward(batch_norm_relu_rows(&self.nn_bn, self.nn_first.forward(h)))
+        let hidden = batch_norm_relu_rows(&self.nn_bn, linear_rows(&self.nn_first, h));
+        linear_rows(&self.nn_second, hidden)
     }
 
     /// # Shapes
@@ -123,9 +127,10 @@ impl GineConv {
         edge_attr: Tensor<2>,
     ) -> Tensor<2> {
         let [num_nodes, _] = x.dims();
-        let (sources, targets) = split_edge_index(edge_index);
-        let messages = self.message(x.clone().select(0, sources), edge_attr);
-        let aggregated = self.aggregate(messages, targets, num_nodes);
+        let edges = Arc::new(EdgeList::new(&edge_index, num_nodes, self.mean));
+        // `message` then `aggregate`, as one op.
+        let w = linear_rows(&self.edge_lin, edge_attr);
+        let aggregated = relu_message_sum(x.clone(), w, &edges);
         self.update(x, aggregated)
     }
 }

@@ -6,6 +6,7 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use super::edge_update::{EdgeUpdate, EdgeUpdateConfig, JOINT_VECTOR_DIM};
+use super::fused_linear::linear_rows;
 use super::gine::{Aggregation, GineConv, GineConvConfig};
 
 #[derive(Config, Debug)]
@@ -115,7 +116,7 @@ impl Mpnn {
                 .forward(x.clone(), edge_index.clone(), e, pairs.clone()); // [num_edges, 5]
         }
         MpnnOutput {
-            lang: self.lang_head.forward(x),
+            lang: linear_rows(&self.lang_head, x),
             chi: e,
         }
     }

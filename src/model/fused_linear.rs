@@ -1,0 +1,353 @@
+//! A Linear layer on rows, x·W + b, as one backend op with its own backward, its matrix products run by the gemm
+//! crate straight on the host buffers.
+//!
+//! Burn's Linear is a matmul and a broadcast add, two graph nodes and two outputs. On flex each matmul output is
+//! zero-filled, then copied once more to be aligned, and the add is one more pass; backward adds a reduction for
+//! the bias and two more zero-filled, copied products. In an `mpnn_train` step, whose matrices are a few hundred
+//! rows, that bookkeeping cost about as much as the products. Here forward writes the bias into the output and
+//! the product adds onto it; backward is the two products and one column sum.
+
+// Burn 0.22 marks ndarray deprecated in favour of flex; the user asked for ndarray, so both get the op.
+#![allow(deprecated)]
+
+use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extension};
+use burn::nn::Linear;
+use burn::prelude::*;
+
+use super::host::{HostBuffers, value_sums};
+
+#[backend_extension(NdArray, Flex, Autodiff)]
+pub trait FusedLinearBackend: Backend {
+    /// `x` [m, k] · `weight` [k, n] + `bias` [n]: [m, n].
+    fn linear_rows(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+    ) -> FloatTensor<Self>;
+}
+
+/// Multiply-adds from which a product splits over the pool's threads. Below it, waking a second thread took
+/// longer than it saved on this machine's two cores.
+const PARALLEL_MIN: usize = 1 << 26;
+
+/// A row-major or transposed read of a matrix's buffer: element (i, p) is `values[i · rs + p · cs]`.
+#[derive(Clone, Copy)]
+pub(crate) struct View<'a> {
+    values: &'a [f32],
+    rs: usize,
+    cs: usize,
+}
+
+impl<'a> View<'a> {
+    /// `values` as the row-major [rows, cols] matrix.
+    pub(crate) fn rows(values: &'a [f32], cols: usize) -> Self {
+        Self {
+            values,
+            rs: cols,
+            cs: 1,
+        }
+    }
+
+    /// The transpose of `values` as a row-major [rows, cols] matrix.
+    pub(crate) fn transposed(values: &'a [f32], cols: usize) -> Self {
+        Self {
+            values,
+            rs: 1,
+            cs: cols,
+        }
+    }
+
+    /// Whether every element of an [rows, cols] read lies in the buffer.
+    fn holds(&self, rows: usize, cols: usize) -> bool {
+        rows == 0 || cols == 0 || (rows - 1) * self.rs + (cols - 1) * self.cs < self.values.len()
+    }
+}
+
+/// Output values from which a product is left to gemm's own threads whatever its multiply-adds: a tokenizer
+/// layer's [65536, 64] output is, a message-passing one's [768, 256] weight gradient is not.
+const LARGE_OUTPUT: usize = 1 << 20;
+
+/// Multiply-adds from which a product below [`PARALLEL_MIN`] is split in two, half on [`helper`]'s thread.
+const SPLIT_MIN: usize = 1 << 19;
+
+/// `out` ([m, n], row-major) gets `a` · `b` added, `a` [m, k] and `b` [k, n].
+///
+/// # Panics
+/// When a view or `out` is smaller than its shape: the op's callers check the shapes first.
+pub(crate) fn add_product(out: &mut [f32], [m, k, n]: [usize; 3], a: View, b: View) {
+    assert!(
+        out.len() == m * n && a.holds(m, k) && b.holds(k, n),
+        "linear: buffers too small for [{m}, {k}] · [{k}, {n}]"
+    );
+    if m * n == 0 || k == 0 {
+        return;
+    }
+    let work = m * k * n;
+    // Large outputs come with other large ops, which keep the pool's workers awake: gemm splits those itself.
+    let large = work >= PARALLEL_MIN || m * n >= LARGE_OUTPUT;
+    if !large && work >= SPLIT_MIN && m >= 32 {
+        // The output's rows in two blocks, each with its rows of `a`.
+        let top = m / 2;
+        let (upper, lower) = out.split_at_mut(top * n);
+        let lower_a = View {
+            values: &a.values[top * a.rs..],
+            ..a
+        };
+        super::helper::join(
+            || add_product_on(upper, [top, k, n], a, b, gemm::Parallelism::None),
+            || add_product_on(lower, [m - top, k, n], lower_a, b, gemm::Parallelism::None),
+        );
+        return;
+    }
+    let parallelism = if large && rayon::current_num_threads() > 1 {
+        gemm::Parallelism::Rayon(0)
+    } else {
+        gemm::Parallelism::None
+    };
+    add_product_on(out, [m, k, n], a, b, parallelism);
+}
+
+/// [`add_product`] on `parallelism`'s threads, its shapes checked by the caller.
+fn add_product_on(
+    out: &mut [f32],
+    [m, k, n]: [usize; 3],
+    a: View,
+    b: View,
+    parallelism: gemm::Parallelism,
+) {
+    debug_assert!(out.len() == m * n && a.holds(m, k) && b.holds(k, n));
+    // SAFETY: `add_product` checked that every element the three strided reads and writes touch is in bounds
+    // (a block of rows keeps the check: its rows are a suffix or prefix of the checked ones), and `out` is
+    // borrowed mutably, apart from `a` and `b`.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            out.as_mut_ptr(),
+            1,
+            n as isize,
+            true,
+            a.values.as_ptr(),
+            a.cs as isize,
+            a.rs as isize,
+            b.values.as_ptr(),
+            b.cs as isize,
+            b.rs as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+    }
+}
+
+/// The shapes of x [m, k], weight [k, n] and bias [n], as [m, k, n].
+///
+/// # Panics
+/// When they do not fit together, as Burn's matmul does: a model's layer widths are code, not user data.
+fn dims(x: &[usize], weight: &[usize], bias: &[usize]) -> [usize; 3] {
+    assert!(
+        x.len() == 2 && weight.len() == 2 && x[1] == weight[0] && bias == [weight[1]],
+        "linear: x {x:?}, weight {weight:?} and bias {bias:?} do not fit together"
+    );
+    [x[0], x[1], weight[1]]
+}
+
+/// x·W + b on a CPU backend's buffers.
+fn forward_on<B: HostBuffers>(
+    x: &FloatTensor<B>,
+    weight: &FloatTensor<B>,
+    bias: &FloatTensor<B>,
+) -> FloatTensor<B> {
+    let ([m, _, n], out) = B::with_values(x, |x_shape, x| {
+        B::with_values(weight, |w_shape, w| {
+            B::with_values(bias, |b_shape, b| {
+                let [m, k, n] = dims(x_shape, w_shape, b_shape);
+                let mut out = Vec::with_capacity(m * n);
+                for _ in 0..m {
+                    out.extend_from_slice(b);
+                }
+                add_product(&mut out, [m, k, n], View::rows(x, k), View::rows(w, n));
+                ([m, k, n], out)
+            })
+        })
+    });
+    B::from_values(out, vec![m, n])
+}
+
+/// The gradients of x, W and b from the output's, each computed only where `want` asks for it.
+fn backward_on<B: HostBuffers>(
+    grad: &FloatTensor<B>,
+    x: &FloatTensor<B>,
+    weight: &FloatTensor<B>,
+    want: [bool; 3],
+) -> [Option<FloatTensor<B>>; 3] {
+    B::with_values(grad, |_, g| {
+        B::with_values(x, |x_shape, x| {
+            B::with_values(weight, |w_shape, w| {
+                let [m, k, n] = dims(x_shape, w_shape, &[w_shape[1]]);
+                let d_x = want[0].then(|| {
+                    let mut d_x = vec![0.0f32; m * k];
+                    add_product(
+                        &mut d_x,
+                        [m, n, k],
+                        View::rows(g, n),
+                        View::transposed(w, n),
+                    );
+                    B::from_values(d_x, vec![m, k])
+                });
+                let d_w = want[1].then(|| {
+                    let mut d_w = vec![0.0f32; k * n];
+                    add_product(
+                        &mut d_w,
+                        [k, m, n],
+                        View::transposed(x, k),
+                        View::rows(g, n),
+                    );
+                    B::from_values(d_w, vec![k, n])
+                });
+                let d_b = want[2].then(|| {
+                    let sums = value_sums(g, n).into_iter().map(|s| s as f32).collect();
+                    B::from_values(sums, vec![n])
+                });
+                [d_x, d_w, d_b]
+            })
+        })
+    })
+}
+
+/// Both CPU backends, through [`HostBuffers`].
+macro_rules! host_impl {
+    ($backend:ty) => {
+        impl FusedLinearBackend for $backend {
+            fn linear_rows(
+                x: FloatTensor<Self>,
+                weight: FloatTensor<Self>,
+                bias: FloatTensor<Self>,
+            ) -> FloatTensor<Self> {
+                forward_on::<Self>(&x, &weight, &bias)
+            }
+        }
+    };
+}
+
+host_impl!(Flex);
+host_impl!(NdArray);
+
+/// The op's node in the autodiff graph: it keeps x and W, each product's other factor.
+#[derive(Debug)]
+struct LinearBackward;
+
+impl<B: HostBuffers> Backward<B, 3> for LinearBackward {
+    type State = (FloatTensor<B>, FloatTensor<B>);
+
+    fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let grad = grads.consume::<B>(&ops.node);
+        let (x, weight) = &ops.state;
+        let want = ops.parents.each_ref().map(Option::is_some);
+        let computed = backward_on::<B>(&grad, x, weight, want);
+        for (node, g) in ops.parents.into_iter().zip(computed) {
+            if let (Some(node), Some(g)) = (node, g) {
+                grads.register::<B>(node.id, g);
+            }
+        }
+    }
+}
+
+impl<B: FusedLinearBackend + HostBuffers, C: CheckpointStrategy> FusedLinearBackend
+    for Autodiff<B, C>
+{
+    fn linear_rows(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        let output = forward_on::<B>(x.primitive(), weight.primitive(), bias.primitive());
+        match LinearBackward
+            .prepare::<C>([x.node(), weight.node(), bias.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                prep.finish((x.into_primitive(), weight.into_primitive()), output)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(output),
+        }
+    }
+}
+
+/// `layer` on the rows of `x` ([m, d_input]): [m, d_output]. A layer without a bias runs as Burn's.
+pub fn linear_rows(layer: &Linear, x: Tensor<2>) -> Tensor<2> {
+    let Some(bias) = &layer.bias else {
+        return layer.forward(x);
+    };
+    Tensor::from_dispatch(<Dispatch as FusedLinearBackend>::linear_rows(
+        x.into_dispatch(),
+        layer.weight.val().into_dispatch(),
+        bias.val().into_dispatch(),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::device::DeviceChoice;
+    use burn::nn::LinearConfig;
+    use burn::tensor::Distribution;
+
+    /// Values and the gradients of x, W and b equal Burn's Linear, on both backends, at a size small enough for
+    /// one thread and one that is split in two. The tolerance is the f32 rounding of sums over 384 rows in another
+    /// order; a wrong stride or a missed block is off by the values themselves.
+    #[test]
+    fn values_and_gradients_are_burns_linear() {
+        for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
+            for (m, k, n) in [(7, 5, 3), (384, 256, 128)] {
+                let device = choice.device().autodiff();
+                let layer = LinearConfig::new(k, n).init(&device);
+                let x = Tensor::<2>::random([m, k], Distribution::Normal(0.0, 1.0), &device)
+                    .require_grad();
+                let w = Tensor::<2>::random([m, n], Distribution::Normal(0.0, 1.0), &device);
+                let ours = linear_rows(&layer, x.clone());
+                let burns = layer.forward(x.clone());
+                crate::model::assert_close_relative(ours.clone(), burns.clone(), 2e-4);
+                let g_ours = (ours * w.clone()).sum().backward();
+                let g_burn = (burns * w).sum().backward();
+                let pairs = [
+                    (x.grad(&g_ours), x.grad(&g_burn)),
+                    (layer.weight.grad(&g_ours), layer.weight.grad(&g_burn)),
+                ];
+                for (a, b) in pairs {
+                    crate::model::assert_close_relative(a.unwrap(), b.unwrap(), 2e-4);
+                }
+                let bias = layer.bias.as_ref().unwrap();
+                crate::model::assert_close_relative(
+                    bias.grad(&g_ours).unwrap(),
+                    bias.grad(&g_burn).unwrap(),
+                    2e-4,
+                );
+            }
+        }
+    }
+
+    /// Without autodiff, and with an input that does not need its gradient, the op still runs.
+    #[test]
+    fn runs_without_autodiff_and_without_an_input_gradient() {
+        let device = DeviceChoice::Flex.device();
+        let layer = LinearConfig::new(2, 2).init(&device);
+        let x = Tensor::<2>::from_floats([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]], &device);
+        crate::model::assert_close_relative(linear_rows(&layer, x.clone()), layer.forward(x), 1e-6);
+        let device = device.autodiff();
+        let layer = LinearConfig::new(2, 2).init(&device);
+        let x = Tensor::<2>::from_floats([[1.0, 2.0]], &device);
+        let grads = linear_rows(&layer, x.clone()).sum().backward();
+        assert!(x.grad(&grads).is_none());
+        assert!(layer.weight.grad(&grads).is_some());
+    }
+}
