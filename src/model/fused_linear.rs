@@ -89,17 +89,58 @@ pub(crate) fn add_product(out: &mut [f32], [m, k, n]: [usize; 3], a: View, b: Vi
     let work = m * k * n;
     // Large outputs come with other large ops, which keep the pool's workers awake: gemm splits those itself.
     let large = work >= PARALLEL_MIN || m * n >= LARGE_OUTPUT;
-    if !large && work >= SPLIT_MIN && m >= 32 {
-        // The output's rows in two blocks, each with its rows of `a`.
-        let top = m / 2;
-        let (upper, lower) = out.split_at_mut(top * n);
-        let lower_a = View {
-            values: &a.values[top * a.rs..],
-            ..a
+    let out = Out {
+        ptr: out.as_mut_ptr(),
+        rs: n,
+    };
+    if !large && work >= SPLIT_MIN && m.max(n) >= 32 {
+        // Two blocks of the output, split along its longer side: rows with their rows of `a`, or columns with
+        // their columns of `b`. Measured on [128, 768] · [768, 256]: 425 µs whole, 254 by rows, 225 by columns;
+        // on [384, 128] · [128, 128]: 88, 50 by rows, 64 by columns.
+        let (first, second) = if n > m {
+            let left = n / 2;
+            let right_b = View {
+                values: &b.values[left * b.cs..],
+                ..b
+            };
+            let right = Out {
+                ptr: out.ptr.wrapping_add(left),
+                ..out
+            };
+            (
+                (out, [m, k, left], a, b),
+                (right, [m, k, n - left], a, right_b),
+            )
+        } else {
+            let top = m / 2;
+            let lower_a = View {
+                values: &a.values[top * a.rs..],
+                ..a
+            };
+            let lower = Out {
+                ptr: out.ptr.wrapping_add(top * n),
+                ..out
+            };
+            (
+                (out, [top, k, n], a, b),
+                (lower, [m - top, k, n], lower_a, b),
+            )
         };
+        // SAFETY: the two blocks are disjoint parts of `out`, inside it, and each view holds its block's reads
+        // (a suffix of rows or columns of a checked view).
         super::helper::join(
-            || add_product_on(upper, [top, k, n], a, b, gemm::Parallelism::None),
-            || add_product_on(lower, [m - top, k, n], lower_a, b, gemm::Parallelism::None),
+            || unsafe {
+                add_product_on(first.0, first.1, first.2, first.3, gemm::Parallelism::None)
+            },
+            || unsafe {
+                add_product_on(
+                    second.0,
+                    second.1,
+                    second.2,
+                    second.3,
+                    gemm::Parallelism::None,
+                )
+            },
         );
         return;
     }
@@ -108,29 +149,43 @@ pub(crate) fn add_product(out: &mut [f32], [m, k, n]: [usize; 3], a: View, b: Vi
     } else {
         gemm::Parallelism::None
     };
-    add_product_on(out, [m, k, n], a, b, parallelism);
+    // SAFETY: the assertion above.
+    unsafe { add_product_on(out, [m, k, n], a, b, parallelism) };
 }
 
-/// [`add_product`] on `parallelism`'s threads, its shapes checked by the caller.
-fn add_product_on(
-    out: &mut [f32],
+/// A block of a row-major output: its first element and the row stride.
+#[derive(Clone, Copy)]
+struct Out {
+    ptr: *mut f32,
+    rs: usize,
+}
+
+// SAFETY: `add_product` hands each thread its own block of one buffer it holds mutably until both are done.
+unsafe impl Send for Out {}
+unsafe impl Sync for Out {}
+
+/// [`add_product`] on one block, on `parallelism`'s threads.
+///
+/// # Safety
+/// `out` must point to an [m, n] block (row stride `out.rs`) that nothing else reads or writes meanwhile, and the
+/// views must hold [m, k] and [k, n].
+unsafe fn add_product_on(
+    out: Out,
     [m, k, n]: [usize; 3],
     a: View,
     b: View,
     parallelism: gemm::Parallelism,
 ) {
-    debug_assert!(out.len() == m * n && a.holds(m, k) && b.holds(k, n));
-    // SAFETY: `add_product` checked that every element the three strided reads and writes touch is in bounds
-    // (a block of rows keeps the check: its rows are a suffix or prefix of the checked ones), and `out` is
-    // borrowed mutably, apart from `a` and `b`.
+    debug_assert!(a.holds(m, k) && b.holds(k, n));
+    // SAFETY: the caller's contract.
     unsafe {
         gemm::gemm(
             m,
             n,
             k,
-            out.as_mut_ptr(),
+            out.ptr,
             1,
-            n as isize,
+            out.rs as isize,
             true,
             a.values.as_ptr(),
             a.cs as isize,
@@ -303,12 +358,12 @@ mod tests {
     use burn::tensor::Distribution;
 
     /// Values and the gradients of x, W and b equal Burn's Linear, on both backends, at a size small enough for
-    /// one thread and one that is split in two. The tolerance is the f32 rounding of sums over 384 rows in another
+    /// one thread and two that are split in two, by rows and by columns. The tolerance is the f32 rounding of sums over 384 rows in another
     /// order; a wrong stride or a missed block is off by the values themselves.
     #[test]
     fn values_and_gradients_are_burns_linear() {
         for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
-            for (m, k, n) in [(7, 5, 3), (384, 256, 128)] {
+            for (m, k, n) in [(7, 5, 3), (384, 256, 128), (64, 96, 256)] {
                 let device = choice.device().autodiff();
                 let layer = LinearConfig::new(k, n).init(&device);
                 let x = Tensor::<2>::random([m, k], Distribution::Normal(0.0, 1.0), &device)
