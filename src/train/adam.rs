@@ -40,6 +40,9 @@ pub fn adam_optimizer(config: &AdamConfig) -> ModuleOptimizer {
 pub const TINY_GRAD: f32 = 1e-15;
 pub const TINY_MOMENT: f32 = 1e-30;
 
+/// Values from which a parameter's update is split in two, half on [`crate::model::helper`]'s thread.
+const SPLIT_MIN: usize = 1 << 15;
+
 fn flush(x: f32, tiny: f32) -> f32 {
     if x.abs() < tiny { 0.0 } else { x }
 }
@@ -116,11 +119,24 @@ impl Optimizer for FusedAdam {
         let eps = self.epsilon * correction_2;
         let lr = lr as f32;
         let (b1, b2) = (self.beta_1, self.beta_2);
-        for (((p, &g), m), v) in ps.iter_mut().zip(gs).zip(ms.iter_mut()).zip(vs.iter_mut()) {
-            let g = flush(g, TINY_GRAD);
-            *m = flush(*m, TINY_MOMENT) * b1 + g * (1.0 - b1);
-            *v = flush(*v, TINY_MOMENT) * b2 + g * g * (1.0 - b2);
-            *p -= *m * factor / (v.sqrt() + eps) * lr;
+        let update = |ps: &mut [f32], gs: &[f32], ms: &mut [f32], vs: &mut [f32]| {
+            for (((p, &g), m), v) in ps.iter_mut().zip(gs).zip(ms.iter_mut()).zip(vs.iter_mut()) {
+                let g = flush(g, TINY_GRAD);
+                *m = flush(*m, TINY_MOMENT) * b1 + g * (1.0 - b1);
+                *v = flush(*v, TINY_MOMENT) * b2 + g * g * (1.0 - b2);
+                *p -= *m * factor / (v.sqrt() + eps) * lr;
+            }
+        };
+        if ps.len() < SPLIT_MIN {
+            update(ps, gs, ms, vs);
+        } else {
+            // Each half of the parameter on its own core: the loop is its square roots and divisions.
+            let half = ps.len() / 2;
+            let (p0, p1) = ps.split_at_mut(half);
+            let (m0, m1) = ms.split_at_mut(half);
+            let (v0, v1) = vs.split_at_mut(half);
+            let (g0, g1) = gs.split_at(half);
+            crate::model::helper::join(|| update(p0, g0, m0, v0), || update(p1, g1, m1, v1));
         }
         let tensor = |data| Tensor::<D>::from_data(data, &device);
         let momentum = AdaptiveMomentumState::new(time, tensor(m), tensor(v));
@@ -157,7 +173,11 @@ mod tests {
     /// `steps` steps of `optim` on a fixed input, the gradient's scale changing each step.
     fn train(optim: &mut ModuleOptimizer, mut model: Linear, steps: &[f32]) -> Linear {
         let device = model.weight.val().device();
-        let input = Tensor::<2>::from_floats([[0.5, -1.0, 2.0], [1.5, 0.25, -0.75]], &device);
+        let width = model.weight.dims()[0];
+        let values = (0..2 * width)
+            .map(|i| ((i * 7 % 11) as f32 - 5.0) / 4.0)
+            .collect();
+        let input = Tensor::<2>::from_data(TensorData::new(values, [2, width]), &device);
         for &scale in steps {
             let loss = model.forward(input.clone()).powi_scalar(2).sum() * scale;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
@@ -179,14 +199,22 @@ mod tests {
             crate::device::DeviceChoice::Ndarray,
             crate::device::DeviceChoice::Flex,
         ] {
-            let device = choice.device().autodiff();
-            let model = LinearConfig::new(3, 4).init(&device);
-            let steps = [1.0, 0.3, -2.0, 0.01, 1.0];
-            let config = AdamConfig::new().with_epsilon(1e-6);
-            let burns = train(&mut config.init(), model.clone(), &steps);
-            let ours = train(&mut adam_optimizer(&config), model.clone(), &steps);
-            close(&values(&ours), &values(&burns));
-            assert_ne!(values(&ours), values(&model), "the weights moved");
+            // A weight small enough for one loop and one that is split over two threads.
+            for (input, output) in [(3, 4), (256, 160)] {
+                let device = choice.device().autodiff();
+                let model = LinearConfig::new(input, output).init(&device);
+                let steps = [1.0, 0.3, -2.0, 0.01, 1.0];
+                let config = AdamConfig::new().with_epsilon(1e-6);
+                let burns = train(&mut config.init(), model.clone(), &steps);
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(2)
+                    .build()
+                    .unwrap();
+                let ours =
+                    pool.install(|| train(&mut adam_optimizer(&config), model.clone(), &steps));
+                close(&values(&ours), &values(&burns));
+                assert_ne!(values(&ours), values(&model), "the weights moved");
+            }
         }
     }
 
