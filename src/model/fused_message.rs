@@ -70,7 +70,7 @@ impl EdgeList {
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedMessageBackend: Backend {
     /// Per node i, the (weighted) sum over its edges (j → i) of ReLU(`x`_j + `w`_ji): `x` [num_nodes, d], `w`
-    /// [num_edges, d]; returns [num_nodes, d].
+    /// [num_edges, d], or [1, d] for one row that every edge shares; returns [num_nodes, d].
     fn relu_message_sum(
         x: FloatTensor<Self>,
         w: FloatTensor<Self>,
@@ -87,31 +87,31 @@ fn row_mut(values: &mut [f32], d: usize, r: usize) -> &mut [f32] {
     &mut values[r * d..(r + 1) * d]
 }
 
-/// The widths of x [num_nodes, d] and w [num_edges, d].
+/// The width of x [num_nodes, d] and w [num_edges or 1, d], and whether w is one shared row.
 ///
 /// # Panics
 /// When they do not match the edge list: layer widths and edge lists are the model's, not user data.
-fn width(x: &[usize], w: &[usize], edges: &EdgeList) -> usize {
+fn width(x: &[usize], w: &[usize], edges: &EdgeList) -> (usize, bool) {
     assert!(
         x.len() == 2
             && w.len() == 2
             && x[0] == edges.num_nodes()
-            && w[0] == edges.sources.len()
+            && (w[0] == edges.sources.len() || w[0] == 1)
             && x[1] == w[1],
         "message sum: x {x:?} and w {w:?} do not fit {} nodes and {} edges",
         edges.num_nodes(),
         edges.sources.len()
     );
-    x[1]
+    (x[1], w[0] == 1 && edges.sources.len() != 1)
 }
 
-fn forward_host(x: &[f32], w: &[f32], d: usize, edges: &EdgeList) -> Vec<f32> {
+fn forward_host(x: &[f32], w: &[f32], (d, shared): (usize, bool), edges: &EdgeList) -> Vec<f32> {
     let mut out = vec![0.0f32; edges.num_nodes() * d];
     wide(
         #[inline(always)]
         || {
             for (e, (&s, &t)) in edges.sources.iter().zip(&edges.targets).enumerate() {
-                let (x, w) = (row(x, d, s), row(w, d, e));
+                let (x, w) = (row(x, d, s), row(w, d, if shared { 0 } else { e }));
                 let scale = edges.node_weights[t];
                 for (o, (&x, &w)) in row_mut(&mut out, d, t).iter_mut().zip(x.iter().zip(w)) {
                     *o += (x + w).max(0.0) * scale;
@@ -127,23 +127,26 @@ fn backward_host(
     grad: &[f32],
     x: &[f32],
     w: &[f32],
-    d: usize,
+    (d, shared): (usize, bool),
     edges: &EdgeList,
 ) -> (Vec<f32>, Vec<f32>) {
     let mut d_x = vec![0.0f32; x.len()];
     let mut d_w = vec![0.0f32; w.len()];
+    let mut d_message = vec![0.0f32; d];
     wide(
         #[inline(always)]
         || {
             for (e, (&s, &t)) in edges.sources.iter().zip(&edges.targets).enumerate() {
-                let (x, w, g) = (row(x, d, s), row(w, d, e), row(grad, d, t));
+                let we = if shared { 0 } else { e };
+                let (x, w, g) = (row(x, d, s), row(w, d, we), row(grad, d, t));
                 let scale = edges.node_weights[t];
-                let d_we = row_mut(&mut d_w, d, e);
-                for ((o, &g), (&x, &w)) in d_we.iter_mut().zip(g).zip(x.iter().zip(w)) {
+                for ((o, &g), (&x, &w)) in d_message.iter_mut().zip(g).zip(x.iter().zip(w)) {
                     *o = if x + w > 0.0 { g * scale } else { 0.0 };
                 }
-                let d_we = row(&d_w, d, e);
-                for (o, &g) in row_mut(&mut d_x, d, s).iter_mut().zip(d_we) {
+                for (o, &g) in row_mut(&mut d_x, d, s).iter_mut().zip(&d_message) {
+                    *o += g;
+                }
+                for (o, &g) in row_mut(&mut d_w, d, we).iter_mut().zip(&d_message) {
                     *o += g;
                 }
             }
@@ -159,8 +162,8 @@ fn forward_on<B: HostBuffers>(
 ) -> FloatTensor<B> {
     let (d, out) = B::with_values(x, |x_shape, x| {
         B::with_values(w, |w_shape, w| {
-            let d = width(x_shape, w_shape, edges);
-            (d, forward_host(x, w, d, edges))
+            let width = width(x_shape, w_shape, edges);
+            (width.0, forward_host(x, w, width, edges))
         })
     });
     B::from_values(out, vec![edges.num_nodes(), d])
@@ -196,8 +199,8 @@ impl<B: HostBuffers> Backward<B, 2> for MessageBackward {
         let (shapes, d_x, d_w) = B::with_values(&grad, |_, g| {
             B::with_values(x, |x_shape, x| {
                 B::with_values(w, |w_shape, w| {
-                    let d = width(x_shape, w_shape, edges);
-                    let (d_x, d_w) = backward_host(g, x, w, d, edges);
+                    let width = width(x_shape, w_shape, edges);
+                    let (d_x, d_w) = backward_host(g, x, w, width, edges);
                     ((x_shape.to_vec(), w_shape.to_vec()), d_x, d_w)
                 })
             })
@@ -234,8 +237,8 @@ impl<B: FusedMessageBackend + HostBuffers, C: CheckpointStrategy> FusedMessageBa
     }
 }
 
-/// [`FusedMessageBackend::relu_message_sum`] on tensors: `x` [num_nodes, d] and `w` [num_edges, d] to
-/// [num_nodes, d].
+/// [`FusedMessageBackend::relu_message_sum`] on tensors: `x` [num_nodes, d] and `w` [num_edges, d] (or [1, d],
+/// shared by every edge) to [num_nodes, d].
 pub fn relu_message_sum(x: Tensor<2>, w: Tensor<2>, edges: &Arc<EdgeList>) -> Tensor<2> {
     Tensor::from_dispatch(<Dispatch as FusedMessageBackend>::relu_message_sum(
         x.into_dispatch(),
@@ -269,8 +272,8 @@ mod tests {
                 };
                 let (x, w) = (random([5, 6]), random([7, 6]));
                 let ours = relu_message_sum(x.clone(), w.clone(), &edges);
-                let (sources, targets) = crate::model::gine::split_edge_index(index);
-                let messages = relu(x.clone().select(0, sources) + w.clone());
+                let (sources, targets) = crate::model::gine::split_edge_index(index.clone());
+                let messages = relu(x.clone().select(0, sources.clone()) + w.clone());
                 let zeros = Tensor::<2>::zeros([5, 6], &device);
                 let mut composed =
                     zeros.select_assign(0, targets.clone(), messages, IndexingUpdateOp::Add);
@@ -295,6 +298,30 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// One row of w shared by every edge is the same as that row repeated, and its gradient the repeated rows'
+    /// sum: the first round's messages, whose edge features are all zero.
+    #[test]
+    fn a_shared_row_is_the_row_repeated_for_every_edge() {
+        let device = DeviceChoice::Flex.device().autodiff();
+        let index = Tensor::<2, Int>::from_ints([[0, 1, 2, 0], [1, 0, 0, 2]], &device);
+        let edges = Arc::new(EdgeList::new(&index, 3, true));
+        let x = Tensor::<2>::random([3, 4], Distribution::Normal(0.0, 1.0), &device).require_grad();
+        let w = Tensor::<2>::random([1, 4], Distribution::Normal(0.0, 1.0), &device).require_grad();
+        let shared = relu_message_sum(x.clone(), w.clone(), &edges);
+        let repeated = relu_message_sum(x.clone(), w.clone().expand([4, 4]), &edges);
+        crate::model::assert_close(shared.clone(), repeated.clone(), 1e-6);
+        let weights = Tensor::<2>::random([3, 4], Distribution::Normal(0.0, 1.0), &device);
+        let g_shared = (shared * weights.clone()).sum().backward();
+        let g_repeated = (repeated * weights).sum().backward();
+        for t in [&x, &w] {
+            crate::model::assert_close(
+                t.grad(&g_shared).unwrap(),
+                t.grad(&g_repeated).unwrap(),
+                1e-5,
+            );
         }
     }
 

@@ -117,6 +117,23 @@ impl GineConv {
         linear_rows(&self.nn_second, hidden)
     }
 
+    /// [`forward`](Self::forward) with every edge feature zero, as in the first round: W_e · 0 + b is the bias,
+    /// one row that every edge shares, so the [num_edges, input] product of zeros is never taken. The values are
+    /// the same, and so are the gradients; W_e's, which is zero, is not computed.
+    ///
+    /// # Shapes
+    /// `x`: [num_nodes, input]; `edge_index`: [2, num_edges] of (source j, target i); returns [num_nodes, output].
+    pub fn forward_from_zero_edges(&self, x: Tensor<2>, edge_index: Tensor<2, Int>) -> Tensor<2> {
+        let [num_nodes, input] = x.dims();
+        let edges = Arc::new(EdgeList::new(&edge_index, num_nodes, self.mean));
+        let w = match &self.edge_lin.bias {
+            Some(bias) => bias.val().reshape([1, input]),
+            None => Tensor::zeros([1, input], &x.device()),
+        };
+        let aggregated = relu_message_sum(x.clone(), w, &edges);
+        self.update(x, aggregated)
+    }
+
     /// # Shapes
     /// `x`: [num_nodes, input]; `edge_index`: [2, num_edges] of (source j, target i); `edge_attr`:
     /// [num_edges, edge_dim]; returns [num_nodes, output].
@@ -141,4 +158,56 @@ pub fn split_edge_index(edge_index: Tensor<2, Int>) -> (Tensor<1, Int>, Tensor<1
     let sources = edge_index.clone().narrow(0, 0, 1).reshape([num_edges]);
     let targets = edge_index.narrow(0, 1, 1).reshape([num_edges]);
     (sources, targets)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::device::DeviceChoice;
+    use burn::tensor::Distribution;
+
+    /// The first round's shortcut gives the values and gradients of the layer run on zero edge features.
+    #[test]
+    fn zero_edge_features_give_the_plain_forward() {
+        for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
+            for aggregation in [Aggregation::Sum, Aggregation::Mean] {
+                let device = choice.device().autodiff();
+                let conv = GineConvConfig::new(6, 4)
+                    .with_aggregation(aggregation)
+                    .init(&device);
+                let x = Tensor::<2>::random([4, 6], Distribution::Normal(0.0, 1.0), &device)
+                    .require_grad();
+                let index =
+                    Tensor::<2, Int>::from_ints([[0, 1, 2, 3, 1], [1, 0, 3, 2, 2]], &device);
+                let zeros = Tensor::<2>::zeros([5, 5], &device);
+                let shortcut = conv.forward_from_zero_edges(x.clone(), index.clone());
+                let plain = conv.forward(x.clone(), index, zeros);
+                crate::model::assert_close(shortcut.clone(), plain.clone(), 1e-5);
+                let w = Tensor::<2>::random([4, 4], Distribution::Normal(0.0, 1.0), &device);
+                let g_shortcut = (shortcut * w.clone()).sum().backward();
+                let g_plain = (plain * w).sum().backward();
+                let pairs = [
+                    (x.grad(&g_shortcut), x.grad(&g_plain)),
+                    (
+                        conv.nn_first.weight.grad(&g_shortcut),
+                        conv.nn_first.weight.grad(&g_plain),
+                    ),
+                ];
+                for (a, b) in pairs {
+                    crate::model::assert_close(a.unwrap(), b.unwrap(), 1e-5);
+                }
+                let bias = conv.edge_lin.bias.as_ref().unwrap();
+                crate::model::assert_close(
+                    bias.grad(&g_shortcut).unwrap(),
+                    bias.grad(&g_plain).unwrap(),
+                    1e-5,
+                );
+                crate::model::assert_close(
+                    conv.eps.grad(&g_shortcut).unwrap(),
+                    conv.eps.grad(&g_plain).unwrap(),
+                    1e-5,
+                );
+            }
+        }
+    }
 }

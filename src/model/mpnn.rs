@@ -109,8 +109,13 @@ impl Mpnn {
         let [_, num_edges] = edge_index.dims();
         let mut x = psi;
         let mut e = Tensor::<2>::zeros([num_edges, JOINT_VECTOR_DIM], &x.device());
-        for round in &self.rounds {
-            x = relu(round.conv.forward(x, edge_index.clone(), e.clone())); // [num_nodes, hidden]
+        for (t, round) in self.rounds.iter().enumerate() {
+            let x_next = if t == 0 {
+                round.conv.forward_from_zero_edges(x, edge_index.clone())
+            } else {
+                round.conv.forward(x, edge_index.clone(), e.clone())
+            };
+            x = relu(x_next); // [num_nodes, hidden]
             e = round
                 .edge
                 .forward(x.clone(), edge_index.clone(), e, pairs.clone()); // [num_edges, 5]
