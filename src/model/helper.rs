@@ -1,10 +1,11 @@
-//! A second thread that takes half of a small matrix product, and spins for a while after each one.
+//! A second thread that takes half of a small matrix product, and stays awake for a while after each one.
 //!
 //! The message-passing network's products are a few hundred rows and take 20 to 400 µs. Rayon's idle workers
 //! sleep, and on this machine's virtual cores waking one took about 40 µs, so splitting a product over the pool
-//! made an `mpnn_train` step slower. A thread that is still spinning when the next product comes starts on it in
-//! well under a microsecond: split in two that way, a [128, 768] · [768, 256] product went from 331 to 196 µs.
-//! It spins for [`SPIN`] after its last job, then parks until the next.
+//! made an `mpnn_train` step slower. A thread that is still awake when the next product comes starts on it at
+//! once: split in two that way, a [128, 768] · [768, 256] product went from 331 to 196 µs. It polls, yielding
+//! the core between polls so that a rayon worker woken meanwhile is not kept off it, for [`SPIN`] after its last
+//! job, then parks until the next.
 
 use std::cell::Cell;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
@@ -12,7 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-/// How long the helper spins after a job before it parks: longer than the gaps between one step's products,
+/// How long the helper polls after a job before it parks: longer than the gaps between one step's products,
 /// short enough that the core is free again soon after training stops.
 const SPIN: Duration = Duration::from_micros(500);
 
@@ -39,7 +40,8 @@ impl Helper {
             let idle = Instant::now();
             while self.posted.load(Ordering::Acquire) == seen {
                 if idle.elapsed() < SPIN {
-                    std::hint::spin_loop();
+                    // Yielding, not spinning on the core: a rayon worker woken meanwhile gets it at once.
+                    std::thread::yield_now();
                     continue;
                 }
                 let Ok(mut parked) = self.parked.lock() else {
@@ -94,8 +96,16 @@ struct Finish<'a> {
 
 impl Drop for Finish<'_> {
     fn drop(&mut self) {
+        // Spin while the other half is likely still running, then yield: on a busy machine (parallel tests) the
+        // helper may be waiting for this core.
+        let mut polls = 0u32;
         while self.helper.finished.load(Ordering::Acquire) != self.generation {
-            std::hint::spin_loop();
+            if polls < 1 << 14 {
+                polls += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
         }
         self.panicked
             .set(self.helper.panicked.load(Ordering::Relaxed));
