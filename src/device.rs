@@ -19,7 +19,7 @@ pub enum DeviceChoice {
     /// Burn's ndarray backend, the one the design card names.
     #[default]
     Ndarray,
-    /// Burn's flex backend: newer, and about twice as fast on a GINE step.
+    /// Burn's flex backend: newer, and about twice as fast at training the tokenizer.
     Flex,
 }
 
