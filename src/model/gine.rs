@@ -2,7 +2,8 @@
 //!
 //! x_i' = h((1 + ε) · x_i + Σ_{j → i} ReLU(x_j + W_e · e_ji)), with h = Linear-BN-ReLU-Linear.
 //!
-//! Message, aggregate and update are separate methods, as in PyG's `gine_conv.py`.
+//! Message, aggregate and update are separate methods, as in PyG's `gine_conv.py`; `forward` runs the first two as
+//! one op ([`relu_message_sum`]), and a test holds it to them.
 
 use std::sync::Arc;
 
@@ -165,6 +166,25 @@ mod tests {
     use super::*;
     use crate::device::DeviceChoice;
     use burn::tensor::Distribution;
+
+    /// `forward`, with its fused message sum, is `message`, `aggregate` and `update` composed.
+    #[test]
+    fn forward_is_message_aggregate_update() {
+        for aggregation in [Aggregation::Sum, Aggregation::Mean] {
+            let device = DeviceChoice::Flex.device();
+            let conv = GineConvConfig::new(6, 4)
+                .with_aggregation(aggregation)
+                .init(&device);
+            let x = Tensor::<2>::random([4, 6], Distribution::Normal(0.0, 1.0), &device);
+            let e = Tensor::<2>::random([5, 5], Distribution::Normal(0.0, 1.0), &device);
+            let index = Tensor::<2, Int>::from_ints([[0, 1, 2, 3, 1], [1, 0, 3, 2, 2]], &device);
+            let fused = conv.forward(x.clone(), index.clone(), e.clone());
+            let (sources, targets) = split_edge_index(index);
+            let messages = conv.message(x.clone().select(0, sources), e);
+            let composed = conv.update(x, conv.aggregate(messages, targets, 4));
+            crate::model::assert_close(fused, composed, 1e-5);
+        }
+    }
 
     /// The first round's shortcut gives the values and gradients of the layer run on zero edge features.
     #[test]
