@@ -69,8 +69,20 @@ impl EdgeUpdate {
         edge_attr: Tensor<2>,
         pairs: Option<Tensor<2>>,
     ) -> Tensor<2> {
-        let edges = Arc::new(EdgeList::new(&edge_index, x.dims()[0], false));
-        let mut h = self.first_layer(x, &edges, edge_attr, pairs);
+        let edges = Arc::new(EdgeList::new(&edge_index, x.dims()[0]));
+        self.forward_on_edges(x, &edges, edge_attr, pairs)
+    }
+
+    /// [`forward`](Self::forward) on an edge list already read to the host, which the rounds of
+    /// [`super::mpnn::Mpnn`] share.
+    pub fn forward_on_edges(
+        &self,
+        x: Tensor<2>,
+        edges: &Arc<EdgeList>,
+        edge_attr: Tensor<2>,
+        pairs: Option<Tensor<2>>,
+    ) -> Tensor<2> {
+        let mut h = self.first_layer(x, edges, edge_attr, pairs);
         let last = self.layers.len() - 1;
         for (k, (layer, norm)) in self.layers.iter().zip(&self.norms).enumerate() {
             if k > 0 {
@@ -134,7 +146,7 @@ mod tests {
             };
             let (x, e, g) = (random([4, 6]), random([5, 5]), random([5, 3]));
             let index = Tensor::<2, Int>::from_ints([[0, 1, 2, 3, 0], [1, 2, 3, 0, 2]], &device);
-            let edges = Arc::new(EdgeList::new(&index, 4, false));
+            let edges = Arc::new(EdgeList::new(&index, 4));
             let factored = net.first_layer(x.clone(), &edges, e.clone(), Some(g.clone()));
             let (i, j) = crate::model::gine::split_edge_index(index);
             let concatenated = net.layers[0].forward(Tensor::cat(

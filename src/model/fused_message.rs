@@ -20,13 +20,13 @@ use burn::prelude::*;
 
 use super::host::{HostBuffers, wide};
 
-/// The graph's edges on the host: each edge's source and target node, and each node's weight in the aggregation
-/// (1 for a sum, one over its in-degree for a mean).
+/// The graph's edges on the host: each edge's source and target node, and one over each node's in-degree (for
+/// a mean). Read once per forward pass and shared by its layers.
 #[derive(Debug, Clone)]
 pub struct EdgeList {
     pub(crate) sources: Vec<usize>,
     pub(crate) targets: Vec<usize>,
-    node_weights: Vec<f32>,
+    inverse_degree: Vec<f32>,
 }
 
 impl EdgeList {
@@ -35,7 +35,7 @@ impl EdgeList {
     /// # Panics
     /// When an edge names a node outside `0..num_nodes`, as Burn's `select` does: the graph batcher builds edge
     /// indices from part counts, so this is a bug, not bad input.
-    pub fn new(edge_index: &Tensor<2, Int>, num_nodes: usize, mean: bool) -> Self {
+    pub fn new(edge_index: &Tensor<2, Int>, num_nodes: usize) -> Self {
         let [_, num_edges] = edge_index.dims();
         let flat: Vec<usize> = edge_index
             .to_data()
@@ -47,34 +47,34 @@ impl EdgeList {
             flat.iter().all(|&v| v < num_nodes),
             "edge index names a node outside 0..{num_nodes}"
         );
-        let mut node_weights = vec![1.0f32; num_nodes];
-        if mean {
-            let mut degree = vec![0usize; num_nodes];
-            targets.iter().for_each(|&t| degree[t] += 1);
-            for (w, d) in node_weights.iter_mut().zip(degree) {
-                *w = 1.0 / d.max(1) as f32;
-            }
-        }
+        let mut degree = vec![0usize; num_nodes];
+        targets.iter().for_each(|&t| degree[t] += 1);
         Self {
             sources: sources.to_vec(),
             targets: targets.to_vec(),
-            node_weights,
+            inverse_degree: degree.into_iter().map(|d| 1.0 / d.max(1) as f32).collect(),
         }
     }
 
     pub(crate) fn num_nodes(&self) -> usize {
-        self.node_weights.len()
+        self.inverse_degree.len()
+    }
+
+    /// Target `t`'s weight in the aggregation: 1 for a sum, one over its in-degree for a mean.
+    fn weight(&self, t: usize, mean: bool) -> f32 {
+        if mean { self.inverse_degree[t] } else { 1.0 }
     }
 }
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedMessageBackend: Backend {
-    /// Per node i, the (weighted) sum over its edges (j → i) of ReLU(`x`_j + `w`_ji): `x` [num_nodes, d], `w`
-    /// [num_edges, d], or [1, d] for one row that every edge shares; returns [num_nodes, d].
+    /// Per node i, the sum (or, with `mean`, the mean) over its edges (j → i) of ReLU(`x`_j + `w`_ji): `x`
+    /// [num_nodes, d], `w` [num_edges, d], or [1, d] for one row that every edge shares; returns [num_nodes, d].
     fn relu_message_sum(
         x: FloatTensor<Self>,
         w: FloatTensor<Self>,
         edges: Arc<EdgeList>,
+        mean: bool,
     ) -> FloatTensor<Self>;
 }
 
@@ -105,14 +105,20 @@ fn width(x: &[usize], w: &[usize], edges: &EdgeList) -> (usize, bool) {
     (x[1], w[0] == 1 && edges.sources.len() != 1)
 }
 
-fn forward_host(x: &[f32], w: &[f32], (d, shared): (usize, bool), edges: &EdgeList) -> Vec<f32> {
+fn forward_host(
+    x: &[f32],
+    w: &[f32],
+    (d, shared): (usize, bool),
+    edges: &EdgeList,
+    mean: bool,
+) -> Vec<f32> {
     let mut out = vec![0.0f32; edges.num_nodes() * d];
     wide(
         #[inline(always)]
         || {
             for (e, (&s, &t)) in edges.sources.iter().zip(&edges.targets).enumerate() {
                 let (x, w) = (row(x, d, s), row(w, d, if shared { 0 } else { e }));
-                let scale = edges.node_weights[t];
+                let scale = edges.weight(t, mean);
                 for (o, (&x, &w)) in row_mut(&mut out, d, t).iter_mut().zip(x.iter().zip(w)) {
                     *o += (x + w).max(0.0) * scale;
                 }
@@ -129,6 +135,7 @@ fn backward_host(
     w: &[f32],
     (d, shared): (usize, bool),
     edges: &EdgeList,
+    mean: bool,
 ) -> (Vec<f32>, Vec<f32>) {
     let mut d_x = vec![0.0f32; x.len()];
     let mut d_w = vec![0.0f32; w.len()];
@@ -139,7 +146,7 @@ fn backward_host(
             for (e, (&s, &t)) in edges.sources.iter().zip(&edges.targets).enumerate() {
                 let we = if shared { 0 } else { e };
                 let (x, w, g) = (row(x, d, s), row(w, d, we), row(grad, d, t));
-                let scale = edges.node_weights[t];
+                let scale = edges.weight(t, mean);
                 for ((o, &g), (&x, &w)) in d_message.iter_mut().zip(g).zip(x.iter().zip(w)) {
                     *o = if x + w > 0.0 { g * scale } else { 0.0 };
                 }
@@ -159,11 +166,12 @@ fn forward_on<B: HostBuffers>(
     x: &FloatTensor<B>,
     w: &FloatTensor<B>,
     edges: &EdgeList,
+    mean: bool,
 ) -> FloatTensor<B> {
     let (d, out) = B::with_values(x, |x_shape, x| {
         B::with_values(w, |w_shape, w| {
             let width = width(x_shape, w_shape, edges);
-            (width.0, forward_host(x, w, width, edges))
+            (width.0, forward_host(x, w, width, edges, mean))
         })
     });
     B::from_values(out, vec![edges.num_nodes(), d])
@@ -176,8 +184,9 @@ macro_rules! host_impl {
                 x: FloatTensor<Self>,
                 w: FloatTensor<Self>,
                 edges: Arc<EdgeList>,
+                mean: bool,
             ) -> FloatTensor<Self> {
-                forward_on::<Self>(&x, &w, &edges)
+                forward_on::<Self>(&x, &w, &edges, mean)
             }
         }
     };
@@ -186,21 +195,21 @@ macro_rules! host_impl {
 host_impl!(Flex);
 host_impl!(NdArray);
 
-/// The op's node: it keeps x, w and the edge list.
+/// The op's node: it keeps x, w, the edge list and whether the aggregation is the mean.
 #[derive(Debug)]
 struct MessageBackward;
 
 impl<B: HostBuffers> Backward<B, 2> for MessageBackward {
-    type State = (FloatTensor<B>, FloatTensor<B>, Arc<EdgeList>);
+    type State = (FloatTensor<B>, FloatTensor<B>, Arc<EdgeList>, bool);
 
     fn backward(self, ops: Ops<Self::State, 2>, grads: &mut Gradients, _: &mut Checkpointer) {
         let grad = grads.consume::<B>(&ops.node);
-        let (x, w, edges) = &ops.state;
+        let (x, w, edges, mean) = &ops.state;
         let (shapes, d_x, d_w) = B::with_values(&grad, |_, g| {
             B::with_values(x, |x_shape, x| {
                 B::with_values(w, |w_shape, w| {
                     let width = width(x_shape, w_shape, edges);
-                    let (d_x, d_w) = backward_host(g, x, w, width, edges);
+                    let (d_x, d_w) = backward_host(g, x, w, width, edges, *mean);
                     ((x_shape.to_vec(), w_shape.to_vec()), d_x, d_w)
                 })
             })
@@ -222,28 +231,36 @@ impl<B: FusedMessageBackend + HostBuffers, C: CheckpointStrategy> FusedMessageBa
         x: FloatTensor<Self>,
         w: FloatTensor<Self>,
         edges: Arc<EdgeList>,
+        mean: bool,
     ) -> FloatTensor<Self> {
-        let output = forward_on::<B>(x.primitive(), w.primitive(), &edges);
+        let output = forward_on::<B>(x.primitive(), w.primitive(), &edges, mean);
         match MessageBackward
             .prepare::<C>([x.node(), w.node()])
             .compute_bound()
             .stateful()
         {
-            OpsKind::Tracked(prep) => {
-                prep.finish((x.into_primitive(), w.into_primitive(), edges), output)
-            }
+            OpsKind::Tracked(prep) => prep.finish(
+                (x.into_primitive(), w.into_primitive(), edges, mean),
+                output,
+            ),
             OpsKind::UnTracked(prep) => prep.finish(output),
         }
     }
 }
 
 /// [`FusedMessageBackend::relu_message_sum`] on tensors: `x` [num_nodes, d] and `w` [num_edges, d] (or [1, d],
-/// shared by every edge) to [num_nodes, d].
-pub fn relu_message_sum(x: Tensor<2>, w: Tensor<2>, edges: &Arc<EdgeList>) -> Tensor<2> {
+/// shared by every edge) to [num_nodes, d], the sum over each node's edges or, with `mean`, their mean.
+pub fn relu_message_sum(
+    x: Tensor<2>,
+    w: Tensor<2>,
+    edges: &Arc<EdgeList>,
+    mean: bool,
+) -> Tensor<2> {
     Tensor::from_dispatch(<Dispatch as FusedMessageBackend>::relu_message_sum(
         x.into_dispatch(),
         w.into_dispatch(),
         edges.clone(),
+        mean,
     ))
 }
 
@@ -265,13 +282,13 @@ mod tests {
                     [[0, 1, 2, 0, 4, 4, 2], [1, 0, 0, 2, 1, 0, 4]],
                     &device,
                 );
-                let edges = Arc::new(EdgeList::new(&index, 5, mean));
+                let edges = Arc::new(EdgeList::new(&index, 5));
                 let random = |shape: [usize; 2]| {
                     Tensor::<2>::random(shape, Distribution::Normal(0.0, 1.0), &device)
                         .require_grad()
                 };
                 let (x, w) = (random([5, 6]), random([7, 6]));
-                let ours = relu_message_sum(x.clone(), w.clone(), &edges);
+                let ours = relu_message_sum(x.clone(), w.clone(), &edges, mean);
                 let (sources, targets) = crate::model::gine::split_edge_index(index.clone());
                 let messages = relu(x.clone().select(0, sources.clone()) + w.clone());
                 let zeros = Tensor::<2>::zeros([5, 6], &device);
@@ -307,11 +324,11 @@ mod tests {
     fn a_shared_row_is_the_row_repeated_for_every_edge() {
         let device = DeviceChoice::Flex.device().autodiff();
         let index = Tensor::<2, Int>::from_ints([[0, 1, 2, 0], [1, 0, 0, 2]], &device);
-        let edges = Arc::new(EdgeList::new(&index, 3, true));
+        let edges = Arc::new(EdgeList::new(&index, 3));
         let x = Tensor::<2>::random([3, 4], Distribution::Normal(0.0, 1.0), &device).require_grad();
         let w = Tensor::<2>::random([1, 4], Distribution::Normal(0.0, 1.0), &device).require_grad();
-        let shared = relu_message_sum(x.clone(), w.clone(), &edges);
-        let repeated = relu_message_sum(x.clone(), w.clone().expand([4, 4]), &edges);
+        let shared = relu_message_sum(x.clone(), w.clone(), &edges, true);
+        let repeated = relu_message_sum(x.clone(), w.clone().expand([4, 4]), &edges, true);
         crate::model::assert_close(shared.clone(), repeated.clone(), 1e-6);
         let weights = Tensor::<2>::random([3, 4], Distribution::Normal(0.0, 1.0), &device);
         let g_shared = (shared * weights.clone()).sum().backward();
@@ -330,6 +347,6 @@ mod tests {
     fn an_edge_to_a_missing_node_is_refused() {
         let device = DeviceChoice::Flex.device();
         let index = Tensor::<2, Int>::from_ints([[0, 1], [1, 3]], &device);
-        EdgeList::new(&index, 3, false);
+        EdgeList::new(&index, 3);
     }
 }

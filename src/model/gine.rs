@@ -118,20 +118,19 @@ impl GineConv {
         linear_rows(&self.nn_second, hidden)
     }
 
-    /// [`forward`](Self::forward) with every edge feature zero, as in the first round: W_e · 0 + b is the bias,
-    /// one row that every edge shares, so the [num_edges, input] product of zeros is never taken. The values are
-    /// the same, and so are the gradients; W_e's, which is zero, is not computed.
+    /// [`forward_on_edges`](Self::forward_on_edges) with every edge feature zero, as in the first round: W_e · 0 + b
+    /// is the bias, one row that every edge shares, so the [num_edges, input] product of zeros is never taken. The
+    /// values are the same, and so are the gradients; W_e's, which is zero, is not computed.
     ///
     /// # Shapes
-    /// `x`: [num_nodes, input]; `edge_index`: [2, num_edges] of (source j, target i); returns [num_nodes, output].
-    pub fn forward_from_zero_edges(&self, x: Tensor<2>, edge_index: Tensor<2, Int>) -> Tensor<2> {
-        let [num_nodes, input] = x.dims();
-        let edges = Arc::new(EdgeList::new(&edge_index, num_nodes, self.mean));
+    /// `x`: [num_nodes, input]; `edges`: (source j, target i) pairs; returns [num_nodes, output].
+    pub fn forward_from_zero_edges(&self, x: Tensor<2>, edges: &Arc<EdgeList>) -> Tensor<2> {
+        let input = x.dims()[1];
         let w = match &self.edge_lin.bias {
             Some(bias) => bias.val().reshape([1, input]),
             None => Tensor::zeros([1, input], &x.device()),
         };
-        let aggregated = relu_message_sum(x.clone(), w, &edges);
+        let aggregated = relu_message_sum(x.clone(), w, edges, self.mean);
         self.update(x, aggregated)
     }
 
@@ -144,11 +143,21 @@ impl GineConv {
         edge_index: Tensor<2, Int>,
         edge_attr: Tensor<2>,
     ) -> Tensor<2> {
-        let [num_nodes, _] = x.dims();
-        let edges = Arc::new(EdgeList::new(&edge_index, num_nodes, self.mean));
+        let edges = Arc::new(EdgeList::new(&edge_index, x.dims()[0]));
+        self.forward_on_edges(x, &edges, edge_attr)
+    }
+
+    /// [`forward`](Self::forward) on an edge list already read to the host, which the rounds of
+    /// [`super::mpnn::Mpnn`] share.
+    pub fn forward_on_edges(
+        &self,
+        x: Tensor<2>,
+        edges: &Arc<EdgeList>,
+        edge_attr: Tensor<2>,
+    ) -> Tensor<2> {
         // `message` then `aggregate`, as one op.
         let w = linear_rows(&self.edge_lin, edge_attr);
-        let aggregated = relu_message_sum(x.clone(), w, &edges);
+        let aggregated = relu_message_sum(x.clone(), w, edges, self.mean);
         self.update(x, aggregated)
     }
 }
@@ -200,7 +209,8 @@ mod tests {
                 let index =
                     Tensor::<2, Int>::from_ints([[0, 1, 2, 3, 1], [1, 0, 3, 2, 2]], &device);
                 let zeros = Tensor::<2>::zeros([5, 5], &device);
-                let shortcut = conv.forward_from_zero_edges(x.clone(), index.clone());
+                let edges = Arc::new(EdgeList::new(&index, 4));
+                let shortcut = conv.forward_from_zero_edges(x.clone(), &edges);
                 let plain = conv.forward(x.clone(), index, zeros);
                 crate::model::assert_close(shortcut.clone(), plain.clone(), 1e-5);
                 let w = Tensor::<2>::random([4, 4], Distribution::Normal(0.0, 1.0), &device);

@@ -1,12 +1,15 @@
 //! The message-passing network over the part graph: T rounds, each with weights of its own, of GINEConv on the
 //! nodes then the edge update network on every candidate pair; a language head on the final nodes.
 
+use std::sync::Arc;
+
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use super::edge_update::{EdgeUpdate, EdgeUpdateConfig, JOINT_VECTOR_DIM};
 use super::fused_linear::linear_rows;
+use super::fused_message::EdgeList;
 use super::gine::{Aggregation, GineConv, GineConvConfig};
 
 #[derive(Config, Debug)]
@@ -107,18 +110,20 @@ impl Mpnn {
         pairs: Option<Tensor<2>>,
     ) -> MpnnOutput {
         let [_, num_edges] = edge_index.dims();
+        // Read to the host once; every round's layers gather and scatter over it.
+        let edges = Arc::new(EdgeList::new(&edge_index, psi.dims()[0]));
         let mut x = psi;
         let mut e = Tensor::<2>::zeros([num_edges, JOINT_VECTOR_DIM], &x.device());
         for (t, round) in self.rounds.iter().enumerate() {
             let x_next = if t == 0 {
-                round.conv.forward_from_zero_edges(x, edge_index.clone())
+                round.conv.forward_from_zero_edges(x, &edges)
             } else {
-                round.conv.forward(x, edge_index.clone(), e.clone())
+                round.conv.forward_on_edges(x, &edges, e.clone())
             };
             x = relu(x_next); // [num_nodes, hidden]
             e = round
                 .edge
-                .forward(x.clone(), edge_index.clone(), e, pairs.clone()); // [num_edges, 5]
+                .forward_on_edges(x.clone(), &edges, e, pairs.clone()); // [num_edges, 5]
         }
         MpnnOutput {
             lang: linear_rows(&self.lang_head, x),
