@@ -10,6 +10,7 @@ pub mod fused_message;
 pub mod fused_norm;
 pub mod fused_pair_linear;
 pub mod fused_pool;
+pub mod fused_softmax;
 pub mod gine;
 pub mod helper;
 pub mod host;

@@ -2,7 +2,8 @@
 
 use burn::prelude::*;
 use burn::tensor::Distribution;
-use burn::tensor::activation::softmax;
+
+use crate::model::fused_softmax::gumbel_softmax_last;
 
 /// softmax((logits + g) / τ) over the last dimension, g ~ Gumbel(0, 1). With `hard`, the forward value is the
 /// one-hot argmax and the gradient is the soft sample's.
@@ -11,8 +12,7 @@ use burn::tensor::activation::softmax;
 /// `logits`: [batch, G, num_tokens]; returns the same.
 pub fn gumbel_softmax(logits: Tensor<3>, temperature: f64, hard: bool) -> Tensor<3> {
     let u = logits.random_like(Distribution::Uniform(1e-10, 1.0));
-    let gumbel = u.log().neg().log().neg();
-    let soft = softmax((logits + gumbel) / temperature, 2);
+    let soft = gumbel_softmax_last(logits, u, temperature);
     if !hard {
         return soft;
     }

@@ -14,9 +14,9 @@ pub use gumbel::{cosine_schedule, gumbel_softmax, one_hot_argmax};
 use burn::module::Param;
 use burn::prelude::*;
 use burn::tensor::Distribution;
-use burn::tensor::activation::softmax;
 
 use super::chamfer::chamfer_l1;
+use super::fused_softmax::softmax_last;
 use crate::cloud::GroupingConfig;
 
 /// Every size of the tokenizer. The defaults pretrain in minutes on 2 cores; `configs/dvae_paper.json` holds
@@ -214,7 +214,7 @@ impl DiscreteVae {
         let coarse = chamfer_l1(output.coarse.clone(), input.neighbourhoods.clone()).mean();
         let fine = chamfer_l1(output.fine.clone(), input.neighbourhoods.clone()).mean();
         let [batch, _, n] = output.logits.dims();
-        let q_mean = softmax(output.logits.clone(), 2).mean_dim(1); // [batch, 1, N]
+        let q_mean = softmax_last(output.logits.clone(), 1.0).mean_dim(1); // [batch, 1, N]
         let log_q_mean = q_mean.clone().clamp_min(1e-20).log();
         let kl = (q_mean * (log_q_mean + (n as f64).ln())).sum() / batch as f64;
         DvaeLoss {
