@@ -210,6 +210,59 @@ fn pair_geometry_measures_offsets_and_gaps_in_pair_order() {
     assert_eq!(row(0, 2), vec![9.5, 0.0, 0.0, 9.0, 9.0, 2.0, 2.0]);
 }
 
+/// Enough points for several of the nearest-distance tasks and a partial last one: the gaps and mean distances
+/// are brute force's.
+#[test]
+fn pair_geometry_gaps_and_means_are_brute_forces_on_a_larger_cloud() {
+    use artigraph::cloud::{PAIR_GEOMETRY_DIM, pair_geometry};
+    use artigraph::graph::pair_index;
+    let n = 203;
+    let points: Vec<[f32; 3]> = (0..n)
+        .map(|i| {
+            let t = i as f32 * 0.61;
+            [t.sin() + (i % 3) as f32, (1.7 * t).cos(), (0.3 * t).sin()]
+        })
+        .collect();
+    let labels: Vec<u32> = (0..n).map(|i| (i % 3) as u32).collect();
+    let g = pair_geometry(&points, &labels, 3);
+    let distance = |a: [f32; 3], b: [f32; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    let part = |k: u32| -> Vec<[f32; 3]> {
+        (0..n)
+            .filter(|&p| labels[p] == k)
+            .map(|p| points[p])
+            .collect()
+    };
+    let to_part = |p: [f32; 3], k: u32| {
+        part(k)
+            .iter()
+            .map(|&q| distance(p, q))
+            .fold(f32::INFINITY, f32::min)
+    };
+    for i in 0..3u32 {
+        for j in (0..3u32).filter(|&j| j != i) {
+            let e = pair_index(3, i as usize, j as usize);
+            let row = &g[e * PAIR_GEOMETRY_DIM..(e + 1) * PAIR_GEOMETRY_DIM];
+            let gap = part(j)
+                .iter()
+                .map(|&p| to_part(p, i))
+                .fold(f32::INFINITY, f32::min);
+            let mean = part(j).iter().map(|&p| to_part(p, i)).sum::<f32>() / part(j).len() as f32;
+            assert!(
+                (row[3] - gap).abs() < 1e-5,
+                "gap {i}→{j}: {} vs {gap}",
+                row[3]
+            );
+            assert!(
+                (row[4] - mean).abs() < 1e-4,
+                "mean {i}→{j}: {} vs {mean}",
+                row[4]
+            );
+        }
+    }
+}
+
 #[test]
 fn a_second_capture_of_the_same_surface_beats_the_centroid_but_does_not_match_the_first() {
     let dir = tempfile::tempdir().unwrap();

@@ -5,6 +5,8 @@
 //! builds a [N, K, N] masked distance tensor; these loops touch each point pair once and took pooling from
 //! 36 ms to under 3 ms per 1024-point cloud on ndarray.
 
+use rayon::prelude::*;
+
 /// [G, K] row-major: CD(group_j, part_k) = mean over the group's points of the squared distance to the nearest
 /// point of part k, plus mean over part k's points of the squared distance to the nearest point of the group.
 /// A part with no points gets 0 from every group, so its pooling weights are uniform, as in the tensor form. `members` holds each group's `group_size` point indices.
@@ -27,8 +29,7 @@ pub fn group_part_chamfer(
         }
     }
     let mut out = vec![0.0f32; groups * num_parts];
-    let mut group = [vec![0.0f32; m], vec![0.0f32; m], vec![0.0f32; m]];
-    for (j, row) in out.chunks_mut(num_parts.max(1)).enumerate().take(groups) {
+    let row = |j: usize, row: &mut [f32], group: &mut [Vec<f32>; 3]| {
         let idx = &members[j * m..(j + 1) * m];
         for (s, &i) in idx.iter().enumerate() {
             let p = points[i as usize];
@@ -48,17 +49,34 @@ pub fn group_part_chamfer(
                 / m as f32;
             // Part → group: each part point's nearest group point.
             let p2g: f32 = (0..n)
-                .map(|t| nearest(part[0][t], part[1][t], part[2][t], &group))
+                .map(|t| nearest(part[0][t], part[1][t], part[2][t], group))
                 .sum::<f32>()
                 / n as f32;
             row[k] = g2p + p2g;
         }
-    }
+    };
+    let width = num_parts.max(1);
+    // Each task's rows are its own, so the split changes no value; inside a one-thread pool it runs in place.
+    out.par_chunks_mut(width * GROUPS_PER_TASK)
+        .enumerate()
+        .for_each(|(t, rows)| {
+            let mut group = [vec![0.0f32; m], vec![0.0f32; m], vec![0.0f32; m]];
+            for (r, out) in rows.chunks_mut(width).enumerate() {
+                let j = t * GROUPS_PER_TASK + r;
+                if j < groups {
+                    row(j, out, &mut group);
+                }
+            }
+        });
     out
 }
 
-/// The squared distance from (x, y, z) to the nearest point of `set` (three coordinate columns).
-fn nearest(x: f32, y: f32, z: f32, set: &[Vec<f32>; 3]) -> f32 {
+/// Groups whose Chamfer rows one task computes, when [`group_part_chamfer`] splits its groups over rayon.
+const GROUPS_PER_TASK: usize = 8;
+
+/// The squared distance from (x, y, z) to the nearest point of `set` (three coordinate columns); ∞ for an empty
+/// set.
+pub(crate) fn nearest(x: f32, y: f32, z: f32, set: &[Vec<f32>; 3]) -> f32 {
     set[0]
         .iter()
         .zip(&set[1])

@@ -4,12 +4,17 @@
 //! A drawer's opening, which handle belongs to which door, and a hinge's angle are questions of position, so the
 //! GNN may take these descriptors beside ψ (`MpnnConfig::geometry_dim`; 0 is the paper's ψ alone).
 
+use rayon::prelude::*;
+
 /// Centroid (3), bounding-box minimum (3) and maximum (3), standard deviation per axis (3), fraction of points (1),
 /// and the correlations of (x, y), (x, z), (y, z) (3). The standard deviations of a hinged panel are the same at
 /// θ and 180° − θ; the correlations' signs tell them apart.
 pub const PART_GEOMETRY_DIM: usize = 16;
 
 const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+
+/// Points whose nearest-part distances one task of [`pair_geometry_with`] computes.
+const POINTS_PER_TASK: usize = 64;
 
 /// [num_parts, PART_GEOMETRY_DIM], row-major, in cloud units. A part with no points gets zeros.
 pub fn part_geometry(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> Vec<f32> {
@@ -82,18 +87,29 @@ pub fn pair_geometry(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> V
 pub fn pair_geometry_with(points: &[[f32; 3]], labels: &[u32], geometry: &[f32]) -> Vec<f32> {
     let num_parts = geometry.len() / PART_GEOMETRY_DIM;
     let part_of = |l: u32| (l as usize) < num_parts;
-    // nearest[p · K + k]: point p's squared distance to the nearest point of part k.
-    let mut nearest = vec![f32::INFINITY; points.len() * num_parts];
-    for (p, a) in points.iter().enumerate() {
-        let row = &mut nearest[p * num_parts..(p + 1) * num_parts];
-        for (b, &l) in points.iter().zip(labels) {
-            if part_of(l) {
-                let d = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2);
-                let k = l as usize;
-                row[k] = row[k].min(d);
+    // nearest[p · K + k]: point p's squared distance to the nearest point of part k, from each part's points
+    // laid out as coordinate columns (contiguous floats for `nearest`'s lanes). Rows are split over rayon; each
+    // is its own, so the split changes no value.
+    let mut columns: Vec<[Vec<f32>; 3]> = vec![Default::default(); num_parts];
+    for (b, &l) in points.iter().zip(labels) {
+        if part_of(l) {
+            for c in 0..3 {
+                columns[l as usize][c].push(b[c]);
             }
         }
     }
+    let mut nearest = vec![f32::INFINITY; points.len() * num_parts];
+    nearest
+        .par_chunks_mut(num_parts.max(1) * POINTS_PER_TASK)
+        .enumerate()
+        .for_each(|(t, rows)| {
+            for (r, row) in rows.chunks_mut(num_parts.max(1)).enumerate() {
+                let a = points[t * POINTS_PER_TASK + r];
+                for (slot, part) in row.iter_mut().zip(&columns) {
+                    *slot = super::part_chamfer::nearest(a[0], a[1], a[2], part);
+                }
+            }
+        });
     let mut min = vec![f32::INFINITY; num_parts * num_parts];
     let mut sum = vec![0f64; num_parts * num_parts];
     let mut count = vec![0usize; num_parts];
