@@ -65,7 +65,7 @@ pub fn on_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) ->
 /// - `dvae_train` at Point-BERT's sizes, whose largest buffers are 134 MB: flex 3.0–3.4 → 4.2–4.6 clouds/s,
 ///   peak resident 3.0 → 3.2 GB. A 64 MiB or 512 MiB trim threshold gave back half of that gain.
 /// - One arena, on a later machine: the same case's page faults per bench run went 5.3 M → 0.7 M, and flex
-///   2.2–2.5 → 2.9–3.2 clouds/s, peak resident 2.26 → 2.36 GB.
+///   2.0–2.1 → 2.6–3.0 clouds/s (alternating runs), peak resident 2.26 → 2.36 GB.
 ///
 /// Process-wide, so the binaries call it first; other code may too. Returns whether every setting took (false off glibc, where it does nothing).
 pub fn keep_freed_memory() -> bool {

@@ -19,15 +19,7 @@ pub fn group_part_chamfer(
 ) -> Vec<f32> {
     let m = group_size.max(1);
     let groups = members.len() / m;
-    // Each part's points as three coordinate columns, so the inner loops run over contiguous floats.
-    let mut parts: Vec<[Vec<f32>; 3]> = vec![Default::default(); num_parts];
-    for (p, &l) in points.iter().zip(labels) {
-        if let Some(part) = parts.get_mut(l as usize) {
-            for c in 0..3 {
-                part[c].push(p[c]);
-            }
-        }
-    }
+    let parts = part_columns(points, labels, num_parts);
     let mut out = vec![0.0f32; groups * num_parts];
     let row = |j: usize, row: &mut [f32], group: &mut [Vec<f32>; 3]| {
         let idx = &members[j * m..(j + 1) * m];
@@ -62,13 +54,28 @@ pub fn group_part_chamfer(
         .for_each(|(t, rows)| {
             let mut group = [vec![0.0f32; m], vec![0.0f32; m], vec![0.0f32; m]];
             for (r, out) in rows.chunks_mut(width).enumerate() {
-                let j = t * GROUPS_PER_TASK + r;
-                if j < groups {
-                    row(j, out, &mut group);
-                }
+                row(t * GROUPS_PER_TASK + r, out, &mut group);
             }
         });
     out
+}
+
+/// Each part's points (labels in 0..num_parts; others are skipped) as three coordinate columns, so that
+/// [`nearest`] runs over contiguous floats.
+pub(crate) fn part_columns(
+    points: &[[f32; 3]],
+    labels: &[u32],
+    num_parts: usize,
+) -> Vec<[Vec<f32>; 3]> {
+    let mut parts: Vec<[Vec<f32>; 3]> = vec![Default::default(); num_parts];
+    for (p, &l) in points.iter().zip(labels) {
+        if let Some(part) = parts.get_mut(l as usize) {
+            for c in 0..3 {
+                part[c].push(p[c]);
+            }
+        }
+    }
+    parts
 }
 
 /// Groups whose Chamfer rows one task computes, when [`group_part_chamfer`] splits its groups over rayon.

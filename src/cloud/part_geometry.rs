@@ -6,6 +6,8 @@
 
 use rayon::prelude::*;
 
+use super::part_chamfer::{nearest as nearest_sq, part_columns};
+
 /// Centroid (3), bounding-box minimum (3) and maximum (3), standard deviation per axis (3), fraction of points (1),
 /// and the correlations of (x, y), (x, z), (y, z) (3). The standard deviations of a hinged panel are the same at
 /// θ and 180° − θ; the correlations' signs tell them apart.
@@ -87,26 +89,19 @@ pub fn pair_geometry(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> V
 pub fn pair_geometry_with(points: &[[f32; 3]], labels: &[u32], geometry: &[f32]) -> Vec<f32> {
     let num_parts = geometry.len() / PART_GEOMETRY_DIM;
     let part_of = |l: u32| (l as usize) < num_parts;
-    // nearest[p · K + k]: point p's squared distance to the nearest point of part k, from each part's points
-    // laid out as coordinate columns (contiguous floats for `nearest`'s lanes). Rows are split over rayon; each
-    // is its own, so the split changes no value.
-    let mut columns: Vec<[Vec<f32>; 3]> = vec![Default::default(); num_parts];
-    for (b, &l) in points.iter().zip(labels) {
-        if part_of(l) {
-            for c in 0..3 {
-                columns[l as usize][c].push(b[c]);
-            }
-        }
-    }
+    // nearest[p · K + k]: point p's squared distance to the nearest point of part k, taken over the part's
+    // coordinate columns. Rows are split over rayon; each is its own, so the split changes no value.
+    let columns = part_columns(points, labels, num_parts);
+    let width = num_parts.max(1);
     let mut nearest = vec![f32::INFINITY; points.len() * num_parts];
     nearest
-        .par_chunks_mut(num_parts.max(1) * POINTS_PER_TASK)
+        .par_chunks_mut(width * POINTS_PER_TASK)
         .enumerate()
         .for_each(|(t, rows)| {
-            for (r, row) in rows.chunks_mut(num_parts.max(1)).enumerate() {
+            for (r, row) in rows.chunks_mut(width).enumerate() {
                 let a = points[t * POINTS_PER_TASK + r];
                 for (slot, part) in row.iter_mut().zip(&columns) {
-                    *slot = super::part_chamfer::nearest(a[0], a[1], a[2], part);
+                    *slot = nearest_sq(a[0], a[1], a[2], part);
                 }
             }
         });
