@@ -42,6 +42,26 @@ pub fn try_map<J: Sync, T: Send>(
         .collect()
 }
 
+/// Runs `pass`, a pass over a chunk of rows, compiled for AVX2 and FMA where the CPU has them. The crate is built
+/// for baseline x86-64 (SSE2), where the passes' selects became branches; `pass` is inlined here, so its loops
+/// take the wider instructions. Elsewhere it runs as built.
+#[inline(always)]
+pub fn wide<R>(pass: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        fn avx2<R>(pass: impl FnOnce() -> R) -> R {
+            pass()
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: both features were detected on this CPU.
+            return unsafe { avx2(pass) };
+        }
+    }
+    pass()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

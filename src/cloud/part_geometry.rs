@@ -6,6 +6,8 @@
 
 use rayon::prelude::*;
 
+use crate::parallel::wide;
+
 use super::part_chamfer::{nearest as nearest_sq, part_columns};
 
 /// Centroid (3), bounding-box minimum (3) and maximum (3), standard deviation per axis (3), fraction of points (1),
@@ -98,12 +100,17 @@ pub fn pair_geometry_with(points: &[[f32; 3]], labels: &[u32], geometry: &[f32])
         .par_chunks_mut(width * POINTS_PER_TASK)
         .enumerate()
         .for_each(|(t, rows)| {
-            for (r, row) in rows.chunks_mut(width).enumerate() {
-                let a = points[t * POINTS_PER_TASK + r];
-                for (slot, part) in row.iter_mut().zip(&columns) {
-                    *slot = nearest_sq(a[0], a[1], a[2], part);
-                }
-            }
+            wide(
+                #[inline(always)]
+                || {
+                    for (r, row) in rows.chunks_mut(width).enumerate() {
+                        let a = points[t * POINTS_PER_TASK + r];
+                        for (slot, part) in row.iter_mut().zip(&columns) {
+                            *slot = nearest_sq(a[0], a[1], a[2], part);
+                        }
+                    }
+                },
+            );
         });
     let mut min = vec![f32::INFINITY; num_parts * num_parts];
     let mut sum = vec![0f64; num_parts * num_parts];

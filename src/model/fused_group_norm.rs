@@ -20,8 +20,9 @@ use burn::prelude::*;
 use rayon::prelude::*;
 
 use super::host::{
-    HostBuffers, PARALLEL_MIN, column_sums, rows, squared_deviation_sums, value_sums, wide,
+    HostBuffers, PARALLEL_MIN, column_sums, rows, squared_deviation_sums, value_sums,
 };
+use crate::parallel::wide;
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedGroupNormBackend: Backend {

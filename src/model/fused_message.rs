@@ -18,7 +18,8 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extension};
 use burn::prelude::*;
 
-use super::host::{HostBuffers, wide};
+use super::host::HostBuffers;
+use crate::parallel::wide;
 
 /// The graph's edges on the host: each edge's source and target node, and one over each node's in-degree (for
 /// a mean). Read once per forward pass and shared by its layers.

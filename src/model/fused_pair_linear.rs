@@ -20,7 +20,8 @@ use burn::prelude::*;
 
 use super::fused_linear::{View, add_product};
 use super::fused_message::EdgeList;
-use super::host::{HostBuffers, value_sums, wide};
+use super::host::{HostBuffers, value_sums};
+use crate::parallel::wide;
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedPairLinearBackend: Backend {

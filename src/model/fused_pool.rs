@@ -17,7 +17,8 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extensio
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use super::host::{HostBuffers, PARALLEL_MIN, wide};
+use super::host::{HostBuffers, PARALLEL_MIN};
+use crate::parallel::wide;
 
 #[backend_extension(NdArray, Flex, Autodiff)]
 pub trait FusedPoolBackend: Backend {
