@@ -8,7 +8,7 @@ use std::sync::Arc;
 use artigraph::asset::synthetic::Category;
 use artigraph::cloud::{CaptureConfig, sample_state};
 use artigraph::graph::{
-    GraphBatcher, GraphSample, JointType, Split, pair_index, pose_rng, split_instances,
+    GraphBatcher, GraphSample, JointType, Split, cosine, dot, pair_index, pose_rng, split_instances,
 };
 use burn::data::dataloader::batcher::Batcher;
 
@@ -288,4 +288,30 @@ fn each_sample_records_the_pose_its_joint_state_was_drawn_for() {
         let state = s.edges.iter().find_map(|e| e.state).unwrap();
         assert_eq!(state, expected, "{} pose {}", s.object_id, s.pose);
     }
+}
+
+#[test]
+fn a_name_is_nearest_to_its_own_scaled_embedding_and_agrees_with_cosine() {
+    let table = common::name_table();
+    for row in [0, table.len() / 2, table.len() - 1] {
+        let x: Vec<f32> = table.embedding(row).iter().map(|v| 3.0 * v).collect();
+        let (name, similarity) = table.nearest(&x);
+        assert_eq!(name, table.names()[row]);
+        assert!((similarity - 1.0).abs() < 1e-5, "{similarity}");
+    }
+    // A vector off every name: the pick is the argmax of the plain cosine, with its value.
+    let x: Vec<f32> = (0..table.dim())
+        .map(|i| ((i * 7) % 11) as f32 - 5.0)
+        .collect();
+    let (best, cos) = (0..table.len())
+        .map(|r| (r, cosine(&x, table.embedding(r))))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    let (row, similarity) = table.nearest_among(&x, None);
+    assert_eq!(row, best);
+    assert!((similarity - cos).abs() < 1e-6);
+    // An odd length exercises the tail after the running sums' lanes.
+    let a = [1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0];
+    assert_eq!(dot(&a, &a), 506.0);
+    assert_eq!(cosine(&a, &[0.0; 11]), 0.0);
 }

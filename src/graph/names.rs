@@ -25,6 +25,8 @@ pub struct NameTable {
     names: Vec<String>,
     /// [num_names, dim], row-major.
     embeddings: Vec<f32>,
+    /// Each embedding's Euclidean norm, so that a cosine against every name takes one dot product per name.
+    norms: Vec<f32>,
     index: HashMap<String, usize>,
 }
 
@@ -64,12 +66,17 @@ impl NameTable {
             .enumerate()
             .map(|(i, n)| (n.clone(), i))
             .collect();
+        let norms = embeddings
+            .chunks(file.dim)
+            .map(|e| dot(e, e).sqrt())
+            .collect();
         Ok(Self {
             path: path.to_path_buf(),
             model: file.model,
             dim: file.dim,
             names,
             embeddings,
+            norms,
             index,
         })
     }
@@ -120,8 +127,12 @@ impl NameTable {
                 &all
             }
         };
+        let norm = dot(x, x).sqrt();
         rows.iter()
-            .map(|&r| (r, cosine(x, self.embedding(r))))
+            .map(|&r| {
+                let similarity = dot(x, self.embedding(r)) / (norm * self.norms[r]).max(1e-12);
+                (r, similarity)
+            })
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap_or((0, f32::NAN))
     }
@@ -139,8 +150,25 @@ impl NameTable {
 
 /// Cosine similarity; 0-length vectors give 0.
 pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
-    let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
-    let na: f32 = a.iter().map(|x| x * x).sum::<f32>().sqrt();
-    let nb: f32 = b.iter().map(|x| x * x).sum::<f32>().sqrt();
-    dot / (na * nb).max(1e-12)
+    dot(a, b) / (dot(a, a).sqrt() * dot(b, b).sqrt()).max(1e-12)
+}
+
+/// Σ aᵢbᵢ over the shorter of the two, in eight running sums: one running sum waits on each add in turn,
+/// which made naming four parts against the table's 113 names take a millisecond.
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    const LANES: usize = 8;
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let body = n - n % LANES;
+    let mut sums = [0.0f32; LANES];
+    for (a, b) in a[..body]
+        .chunks_exact(LANES)
+        .zip(b[..body].chunks_exact(LANES))
+    {
+        for l in 0..LANES {
+            sums[l] += a[l] * b[l];
+        }
+    }
+    let tail: f32 = a[body..].iter().zip(&b[body..]).map(|(x, y)| x * y).sum();
+    sums.iter().sum::<f32>() + tail
 }
