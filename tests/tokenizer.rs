@@ -4,7 +4,7 @@ mod common;
 
 use std::collections::BTreeSet;
 
-use artigraph::cloud::{Grouping, GroupingConfig, knn};
+use artigraph::cloud::{Grouping, GroupingConfig, farthest_point_sampling, knn};
 use artigraph::device::DeviceChoice;
 use artigraph::model::chamfer::{chamfer_l1, chamfer_l2};
 use artigraph::model::dvae::{DiscreteVae, DvaeConfig};
@@ -70,24 +70,59 @@ fn grouping_picks_distinct_centres_and_a_seeded_first_one() {
 }
 
 #[test]
+fn fps_matches_the_plain_loop_ties_included() {
+    // A 6 × 6 × 6 grid less a few points: many distances tie, and the first of equals must win.
+    let mut grid: Vec<[f32; 3]> = (0..216)
+        .map(|i| [(i % 6) as f32, (i / 6 % 6) as f32, (i / 36) as f32])
+        .collect();
+    grid.truncate(203);
+    for points in [grid, cloud(301, 4)] {
+        let reference = {
+            let mut dist = vec![f32::INFINITY; points.len()];
+            let mut picked = vec![5];
+            while picked.len() < 40 {
+                let c = points[*picked.last().unwrap()];
+                let (mut far, mut far_d) = (0, f32::NEG_INFINITY);
+                for (k, p) in points.iter().enumerate() {
+                    let d2 = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
+                    dist[k] = dist[k].min(d2);
+                    if dist[k] > far_d {
+                        (far, far_d) = (k, dist[k]);
+                    }
+                }
+                picked.push(far);
+            }
+            picked
+        };
+        assert_eq!(farthest_point_sampling(&points, 40, &[5]), reference);
+    }
+}
+
+#[test]
 fn knn_matches_brute_force() {
     let points = cloud(200, 2);
     let queries = cloud(20, 3);
-    let got = knn(&queries, &points, 7);
-    for (q, query) in queries.iter().enumerate() {
-        let mut all: Vec<(f32, u32)> = points
-            .iter()
-            .enumerate()
-            .map(|(i, p)| {
-                (
-                    (0..3).map(|d| (p[d] - query[d]).powi(2)).sum::<f32>(),
-                    i as u32,
-                )
-            })
-            .collect();
-        all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let expected: Vec<u32> = all[..7].iter().map(|&(_, i)| i).collect();
-        assert_eq!(&got[q * 7..(q + 1) * 7], expected.as_slice());
+    // Every point twice, so that each distance ties and the lower index must come first; and k above the count.
+    let twice: Vec<[f32; 3]> = points.iter().chain(&points).copied().collect();
+    for (points, k) in [(&points, 7), (&twice, 9), (&points, 250), (&points, 1)] {
+        let got = knn(&queries, points, k);
+        let k = k.min(points.len());
+        assert_eq!(got.len(), queries.len() * k);
+        for (q, query) in queries.iter().enumerate() {
+            let mut all: Vec<(f32, u32)> = points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    (
+                        (0..3).map(|d| (p[d] - query[d]).powi(2)).sum::<f32>(),
+                        i as u32,
+                    )
+                })
+                .collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let expected: Vec<u32> = all[..k].iter().map(|&(_, i)| i).collect();
+            assert_eq!(&got[q * k..(q + 1) * k], expected.as_slice());
+        }
     }
 }
 

@@ -1,5 +1,7 @@
 //! Farthest-point sampling on the host: it needs no gradients and is a tight loop over f32 triples.
 
+use crate::parallel::wide;
+
 /// Picks `n` indices of `points`, each the farthest from those already picked. `seeds` are picked first, in
 /// order (this is how every part keeps a point); with no seeds the first point starts.
 ///
@@ -12,19 +14,22 @@ pub fn farthest_point_sampling(points: &[[f32; 3]], n: usize, seeds: &[usize]) -
         return picked;
     }
     let mut dist = vec![f32::INFINITY; points.len()];
-    // Folds the new point into the distances and returns the farthest point, in one pass.
+    // Folds the new point into the distances, then returns the farthest point (the first, on ties). Two plain
+    // passes, each over lanes, so that both vectorise; the one-pass loop's running argmax was a branch per point.
+    // Coordinate columns, so that the distance pass loads whole registers.
+    let [xs, ys, zs] = [0, 1, 2].map(|c| points.iter().map(|p| p[c]).collect::<Vec<f32>>());
     let take = |i: usize, dist: &mut [f32]| -> usize {
         let c = points[i];
-        let (mut far, mut far_d) = (0, f32::NEG_INFINITY);
-        for (k, (d, p)) in dist.iter_mut().zip(points).enumerate() {
-            let (dx, dy, dz) = (p[0] - c[0], p[1] - c[1], p[2] - c[2]);
-            *d = d.min(dx * dx + dy * dy + dz * dz);
-            if *d > far_d {
-                far = k;
-                far_d = *d;
-            }
-        }
-        far
+        wide(
+            #[inline(always)]
+            || {
+                for (((d, &x), &y), &z) in dist.iter_mut().zip(&xs).zip(&ys).zip(&zs) {
+                    let (dx, dy, dz) = (x - c[0], y - c[1], z - c[2]);
+                    *d = d.min(dx * dx + dy * dy + dz * dz);
+                }
+                farthest(dist)
+            },
+        )
     };
     let mut next = 0;
     for &s in seeds.iter().take(n) {
@@ -40,6 +45,38 @@ pub fn farthest_point_sampling(points: &[[f32; 3]], n: usize, seeds: &[usize]) -
         next = take(next, &mut dist);
     }
     picked
+}
+
+/// The index of the largest of `dist`, the first of equals; 0 for an empty slice.
+#[inline(always)]
+fn farthest(dist: &[f32]) -> usize {
+    const LANES: usize = 16;
+    let body = dist.len() - dist.len() % LANES;
+    // Each lane keeps its first maximum; the lanes' maxima then go to the lowest index among the largest.
+    let mut value = [f32::NEG_INFINITY; LANES];
+    let mut index = [0usize; LANES];
+    for (c, chunk) in dist[..body].chunks_exact(LANES).enumerate() {
+        for l in 0..LANES {
+            if chunk[l] > value[l] {
+                value[l] = chunk[l];
+                index[l] = c * LANES + l;
+            }
+        }
+    }
+    let (mut far, mut far_d) = (0, f32::NEG_INFINITY);
+    for l in 0..LANES {
+        if value[l] > far_d || (value[l] == far_d && index[l] < far) {
+            far = index[l];
+            far_d = value[l];
+        }
+    }
+    for (k, &d) in dist.iter().enumerate().skip(body) {
+        if d > far_d {
+            far = k;
+            far_d = d;
+        }
+    }
+    far
 }
 
 /// Farthest-point sampling of `n` points in which every part keeps at least `per_part` of its points (all of

@@ -4,6 +4,7 @@
 use burn::config::Config;
 
 use super::fps::farthest_point_sampling;
+use crate::parallel::wide;
 
 #[derive(Config, Debug)]
 pub struct GroupingConfig {
@@ -56,6 +57,9 @@ impl Grouping {
     }
 }
 
+/// Every how many points [`knn`] samples to bound the k-th distance before its exact selection.
+const SAMPLE_STRIDE: usize = 4;
+
 /// For every query, the indices of its `k` nearest `points`, nearest first (ties by lower index).
 ///
 /// # Shapes
@@ -63,19 +67,53 @@ impl Grouping {
 pub fn knn(queries: &[[f32; 3]], points: &[[f32; 3]], k: usize) -> Vec<u32> {
     let k = k.min(points.len());
     let mut out = Vec::with_capacity(queries.len() * k);
-    let mut scored: Vec<(f32, u32)> = Vec::with_capacity(points.len());
+    if k == 0 {
+        return out;
+    }
+    // Coordinate columns, so that the distance pass loads whole registers. Each distance's bits are remapped so
+    // that integer order is `f32::total_cmp`'s; beside its index in a u64, integer order is (distance, index),
+    // and the selections run on plain integers.
+    let [xs, ys, zs] = [0, 1, 2].map(|c| points.iter().map(|p| p[c]).collect::<Vec<f32>>());
+    let mut keys = vec![0u32; points.len()];
+    let mut sample: Vec<u32> = Vec::with_capacity(points.len() / SAMPLE_STRIDE + 1);
+    let mut candidates: Vec<u64> = Vec::with_capacity(points.len());
     for q in queries {
-        scored.clear();
-        scored.extend(points.iter().enumerate().map(|(i, p)| {
-            let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
-            (dx * dx + dy * dy + dz * dz, i as u32)
-        }));
-        if k < scored.len() {
-            scored.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            scored.truncate(k);
+        wide(
+            #[inline(always)]
+            || {
+                for (((key, &x), &y), &z) in keys.iter_mut().zip(&xs).zip(&ys).zip(&zs) {
+                    let (dx, dy, dz) = (x - q[0], y - q[1], z - q[2]);
+                    let bits = (dx * dx + dy * dy + dz * dz).to_bits();
+                    *key = if bits >> 31 == 1 {
+                        !bits
+                    } else {
+                        bits | 1 << 31
+                    };
+                }
+            },
+        );
+        // The k-th nearest of every SAMPLE_STRIDE-th point bounds the k-th nearest of all, so only points within
+        // it (about SAMPLE_STRIDE · k of them) go to the exact selection.
+        sample.clear();
+        sample.extend(keys.iter().step_by(SAMPLE_STRIDE));
+        let bound = if sample.len() >= k && k < keys.len() {
+            *sample.select_nth_unstable(k - 1).1
+        } else {
+            u32::MAX
+        };
+        candidates.clear();
+        candidates.extend(
+            keys.iter()
+                .enumerate()
+                .filter(|&(_, &key)| key <= bound)
+                .map(|(i, &key)| (key as u64) << 32 | i as u64),
+        );
+        if k < candidates.len() {
+            candidates.select_nth_unstable(k - 1);
+            candidates.truncate(k);
         }
-        scored.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        out.extend(scored.iter().map(|&(_, i)| i));
+        candidates.sort_unstable();
+        out.extend(candidates.iter().map(|&c| c as u32));
     }
     out
 }
