@@ -14,10 +14,10 @@ pub fn farthest_point_sampling(points: &[[f32; 3]], n: usize, seeds: &[usize]) -
         return picked;
     }
     let mut dist = vec![f32::INFINITY; points.len()];
-    // Folds the new point into the distances, then returns the farthest point (the first, on ties). Two plain
-    // passes, each over lanes, so that both vectorise; the one-pass loop's running argmax was a branch per point.
     // Coordinate columns, so that the distance pass loads whole registers.
     let [xs, ys, zs] = [0, 1, 2].map(|c| points.iter().map(|p| p[c]).collect::<Vec<f32>>());
+    // Folds the new point into the distances, then returns the farthest point (the first, on ties). Two plain
+    // passes, each over lanes, so that both vectorise; the one-pass loop's running argmax was a branch per point.
     let take = |i: usize, dist: &mut [f32]| -> usize {
         let c = points[i];
         wide(

@@ -140,7 +140,7 @@ fn nearest_both(x: f32, y: f32, z: f32, set: &[Vec<f32>; 3], seen: &mut [f32]) -
         .zip(zs[..body].chunks_exact(LANES))
         .zip(seen[..body].chunks_exact_mut(LANES))
     {
-        // Lowered in a copy and stored whole: a select into `s` itself became a masked store.
+        // Lowered with `f32::min` in a copy and stored whole: a select into `s` itself became a masked store.
         let mut lowered: [f32; LANES] = (&*s).try_into().expect("chunks of LANES");
         for l in 0..LANES {
             let d = (a[l] - x) * (a[l] - x) + (b[l] - y) * (b[l] - y) + (c[l] - z) * (c[l] - z);
