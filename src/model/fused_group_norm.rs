@@ -19,9 +19,7 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extensio
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use super::host::{
-    HostBuffers, PARALLEL_MIN, column_sums, rows, squared_deviation_sums, value_sums,
-};
+use super::host::{HostBuffers, PARALLEL_MIN, column_sums, rows};
 use crate::parallel::wide;
 
 #[backend_extension(NdArray, Flex, Autodiff)]
@@ -69,24 +67,55 @@ struct Stats {
     inv_std: Vec<f32>,
 }
 
-/// One sample's group mean and 1/σ, expanded per channel.
+/// One sample's group mean and 1/σ, expanded per channel. Two passes (the mean, then the squared deviations
+/// from it), each a sum over every group's contiguous run of channels in every row: register sums in f32 within
+/// a run, f64 across runs.
 fn sample_stats(x: &[f32], layout: &Layout) -> (Vec<f32>, Vec<f32>) {
     let (c, size) = (layout.channels, layout.group_size());
-    let per_group = |sums: Vec<f64>| -> Vec<f32> {
-        let mut out = vec![0.0f32; c];
-        for (group, chunk) in sums.chunks(size).enumerate() {
-            let value = (chunk.iter().sum::<f64>() / layout.count()) as f32;
-            out[group * size..(group + 1) * size].fill(value);
-        }
-        out
-    };
-    let mean = per_group(value_sums(x, c));
-    let variance = per_group(squared_deviation_sums(x, c, &mean));
-    let inv_std = variance
+    let groups = c / size.max(1);
+    let means: Vec<f32> = group_sums::<false>(x, layout, &vec![0.0; groups])
         .iter()
-        .map(|&v| (1.0 / (v as f64 + layout.epsilon).sqrt()) as f32)
+        .map(|s| (s / layout.count()) as f32)
         .collect();
-    (mean, inv_std)
+    let inv_stds: Vec<f32> = group_sums::<true>(x, layout, &means)
+        .iter()
+        .map(|s| (1.0 / (s / layout.count() + layout.epsilon).sqrt()) as f32)
+        .collect();
+    let per_channel = |v: &[f32]| {
+        v.iter()
+            .flat_map(|&v| std::iter::repeat_n(v, size))
+            .collect()
+    };
+    (per_channel(&means), per_channel(&inv_stds))
+}
+
+/// Per group of one sample ([L, C]): Σ x over its channels and rows, or with `SQUARED` Σ (x − centre)², with
+/// `centre` one value per group.
+fn group_sums<const SQUARED: bool>(x: &[f32], layout: &Layout, centre: &[f32]) -> Vec<f64> {
+    let (c, size) = (layout.channels, layout.group_size().max(1));
+    let groups = centre.len();
+    let mut totals = vec![0.0f64; groups];
+    wide(
+        #[inline(always)]
+        || {
+            for row in x.chunks_exact(c) {
+                for ((run, total), &m) in row.chunks_exact(size).zip(&mut totals).zip(centre) {
+                    // Sixteen running sums, so that the adds do not wait on each other.
+                    let mut lanes = [0.0f32; 16];
+                    let mut blocks = run.chunks_exact(16);
+                    let term = |v: f32| if SQUARED { (v - m) * (v - m) } else { v };
+                    for block in &mut blocks {
+                        for (lane, &v) in lanes.iter_mut().zip(block) {
+                            *lane += term(v);
+                        }
+                    }
+                    let tail: f32 = blocks.remainder().iter().map(|&v| term(v)).sum();
+                    *total += (lanes.iter().sum::<f32>() + tail) as f64;
+                }
+            }
+        },
+    );
+    totals
 }
 
 /// Runs `per_sample(index, sample, out)` over the batch, in parallel when it is large.
@@ -124,7 +153,7 @@ fn affine(mean: &[f32], inv_std: &[f32], gamma: &[f32], beta: &[f32]) -> (Vec<f3
 
 fn forward_host(x: &[f32], gamma: &[f32], beta: &[f32], layout: &Layout) -> (Vec<f32>, Stats) {
     let c = layout.channels;
-    let (gamma, beta, slope) = (&gamma[..c], &beta[..c], layout.slope);
+    let (gamma, beta) = (&gamma[..c], &beta[..c]);
     let (y, stats) = each_sample(x, layout, |_, x, out| {
         let (mean, inv_std) = sample_stats(x, layout);
         let (scale, shift) = affine(&mean, &inv_std, gamma, beta);
@@ -132,6 +161,9 @@ fn forward_host(x: &[f32], gamma: &[f32], beta: &[f32], layout: &Layout) -> (Vec
         wide(
             #[inline(always)]
             || {
+                // The slope as a local: read through the captured reference, it was loaded again for every
+                // value, and the loop stayed scalar with the select a branch, mispredicted on every other sign.
+                let slope = layout.slope;
                 for (out, x) in out.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
                     for ((o, &v), (&a, &b)) in out.iter_mut().zip(x).zip(scale.iter().zip(shift)) {
                         let y = v * a + b;
@@ -170,14 +202,19 @@ fn backward_host(
         );
         let (scale, shift) = affine(mean, inv_std, gamma, beta);
         let (scale, shift) = (&scale[..c], &shift[..c]);
-        // The gradient that passed the activation, at the pre-activation value.
-        let passed = |v: f32, g: f32, a: f32, b: f32| if v * a + b < 0.0 { g * slope } else { g };
+        // The gradient that passed the activation, at the pre-activation value. Each loop takes the slope by
+        // value: read through a captured reference, it was loaded again for every value and the loops stayed
+        // scalar, with the select a branch.
+        let passed = |slope: f32| {
+            move |v: f32, g: f32, a: f32, b: f32| if v * a + b < 0.0 { g * slope } else { g }
+        };
         // Per channel, Σ g' then Σ g' · x̂.
         let sums = column_sums(
             n,
             2 * c,
             #[inline(always)]
             |first, len, sums| {
+                let passed = passed(slope);
                 let (xs, gs) = (rows(x, c, first, len), rows(g, c, first, len));
                 let (sum_g, sum_gx) = sums.split_at_mut(c);
                 for (x, g) in xs.chunks_exact(c).zip(gs.chunks_exact(c)) {
@@ -216,6 +253,7 @@ fn backward_host(
         wide(
             #[inline(always)]
             || {
+                let passed = passed(slope);
                 for ((out, x), g) in out
                     .chunks_exact_mut(c)
                     .zip(x.chunks_exact(c))
@@ -408,10 +446,10 @@ mod tests {
     #[test]
     fn values_and_gradients_are_the_composed_group_norm_and_leaky_relu() {
         for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
-            // One sample and a batch large enough to run in parallel; 4 groups of 3 channels.
-            for (batch, len) in [(1, 7), (40, 300)] {
+            // One sample and a batch large enough to run in parallel, in groups of 3 channels, and one sample
+            // in groups of 513: the sums' 16-lane blocks and a tail.
+            for (batch, len, channels) in [(1, 7, 12), (40, 300, 12), (1, 30, 2052)] {
                 let device = choice.device().autodiff();
-                let channels = 12;
                 let mut rng = rand::rngs::StdRng::seed_from_u64(len as u64);
                 let mut random = |count: usize, mean: f32| -> Vec<f32> {
                     (0..count)
