@@ -71,9 +71,8 @@ struct Stats {
 /// from it), each a sum over every group's contiguous run of channels in every row: register sums in f32 within
 /// a run, f64 across runs.
 fn sample_stats(x: &[f32], layout: &Layout) -> (Vec<f32>, Vec<f32>) {
-    let (c, size) = (layout.channels, layout.group_size());
-    let groups = c / size.max(1);
-    let means: Vec<f32> = group_sums::<false>(x, layout, &vec![0.0; groups])
+    let size = layout.group_size();
+    let means: Vec<f32> = group_sums::<false>(x, layout, &vec![0.0; layout.groups])
         .iter()
         .map(|s| (s / layout.count()) as f32)
         .collect();
