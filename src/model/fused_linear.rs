@@ -18,6 +18,8 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extensio
 use burn::nn::Linear;
 use burn::prelude::*;
 
+use std::mem::MaybeUninit;
+
 use super::host::{HostBuffers, value_sums};
 
 #[backend_extension(NdArray, Flex, Autodiff)]
@@ -78,21 +80,61 @@ const SPLIT_MIN: usize = 1 << 19;
 ///
 /// # Panics
 /// When a view or `out` is smaller than its shape: the op's callers check the shapes first.
-pub(crate) fn add_product(out: &mut [f32], [m, k, n]: [usize; 3], a: View, b: View) {
+pub(crate) fn add_product(out: &mut [f32], dims: [usize; 3], a: View, b: View) {
+    // SAFETY: `out` is initialised, and the product reads it as it adds onto it.
+    unsafe { product_into(out.as_mut_ptr(), out.len(), dims, a, b, true) }
+}
+
+/// `out` ([m, n], row-major) set to `a` · `b`: the product writes every value without reading any, so the buffer
+/// need not be zeroed first. A fresh gradient's zero-fill was a twentieth of an `mpnn_train` step.
+///
+/// # Panics
+/// As [`add_product`].
+pub(crate) fn set_product(out: &mut [MaybeUninit<f32>], dims: [usize; 3], a: View, b: View) {
+    // SAFETY: with `read_dst` false gemm writes each of the m · n values and reads none; k = 0 writes zeros.
+    unsafe { product_into(out.as_mut_ptr().cast(), out.len(), dims, a, b, false) }
+}
+
+/// `a` · `b` in a new [m, n] buffer, written by [`set_product`].
+pub(crate) fn product(dims: [usize; 3], a: View, b: View) -> Vec<f32> {
+    let [m, _, n] = dims;
+    let mut out = Vec::with_capacity(m * n);
+    set_product(&mut out.spare_capacity_mut()[..m * n], dims, a, b);
+    // SAFETY: `set_product` wrote all m · n values.
+    unsafe { out.set_len(m * n) };
+    out
+}
+
+/// The product into `len` values at `out`, added onto them when `read_dst`, written over them otherwise.
+///
+/// # Safety
+/// `out` must be valid for `len` writes, and for reads too when `read_dst`, with nothing else using them meanwhile.
+unsafe fn product_into(
+    out: *mut f32,
+    len: usize,
+    [m, k, n]: [usize; 3],
+    a: View,
+    b: View,
+    read_dst: bool,
+) {
     assert!(
-        out.len() == m * n && a.holds(m, k) && b.holds(k, n),
+        len == m * n && a.holds(m, k) && b.holds(k, n),
         "linear: buffers too small for [{m}, {k}] · [{k}, {n}]"
     );
-    if m * n == 0 || k == 0 {
+    if m * n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !read_dst {
+            // SAFETY: the caller's contract.
+            unsafe { std::ptr::write_bytes(out, 0, len) };
+        }
         return;
     }
     let work = m * k * n;
     // Large outputs come with other large ops, which keep the pool's workers awake: gemm splits those itself.
     let large = work >= PARALLEL_MIN || m * n >= LARGE_OUTPUT;
-    let out = Out {
-        ptr: out.as_mut_ptr(),
-        rs: n,
-    };
+    let out = Out { ptr: out, rs: n };
     if !large && work >= SPLIT_MIN && m.max(n) >= 32 {
         // Two blocks of the output, split along its longer side: rows with their rows of `a`, or columns with
         // their columns of `b`. Measured on [128, 768] · [768, 256]: 425 µs whole, 254 by rows, 225 by columns;
@@ -130,7 +172,14 @@ pub(crate) fn add_product(out: &mut [f32], [m, k, n]: [usize; 3], a: View, b: Vi
         // (a suffix of rows or columns of a checked view).
         super::helper::join(
             || unsafe {
-                add_product_on(first.0, first.1, first.2, first.3, gemm::Parallelism::None)
+                add_product_on(
+                    first.0,
+                    first.1,
+                    first.2,
+                    first.3,
+                    read_dst,
+                    gemm::Parallelism::None,
+                )
             },
             || unsafe {
                 add_product_on(
@@ -138,6 +187,7 @@ pub(crate) fn add_product(out: &mut [f32], [m, k, n]: [usize; 3], a: View, b: Vi
                     second.1,
                     second.2,
                     second.3,
+                    read_dst,
                     gemm::Parallelism::None,
                 )
             },
@@ -150,7 +200,7 @@ pub(crate) fn add_product(out: &mut [f32], [m, k, n]: [usize; 3], a: View, b: Vi
         gemm::Parallelism::None
     };
     // SAFETY: the assertion above.
-    unsafe { add_product_on(out, [m, k, n], a, b, parallelism) };
+    unsafe { add_product_on(out, [m, k, n], a, b, read_dst, parallelism) };
 }
 
 /// A block of a row-major output: its first element and the row stride.
@@ -164,7 +214,7 @@ struct Out {
 unsafe impl Send for Out {}
 unsafe impl Sync for Out {}
 
-/// [`add_product`] on one block, on `parallelism`'s threads.
+/// [`product_into`] on one block, on `parallelism`'s threads.
 ///
 /// # Safety
 /// `out` must point to an [m, n] block (row stride `out.rs`) that nothing else reads or writes meanwhile, and the
@@ -174,6 +224,7 @@ unsafe fn add_product_on(
     [m, k, n]: [usize; 3],
     a: View,
     b: View,
+    read_dst: bool,
     parallelism: gemm::Parallelism,
 ) {
     debug_assert!(a.holds(m, k) && b.holds(k, n));
@@ -186,7 +237,7 @@ unsafe fn add_product_on(
             out.ptr,
             1,
             out.rs as isize,
-            true,
+            read_dst,
             a.values.as_ptr(),
             a.cs as isize,
             a.rs as isize,
@@ -249,23 +300,11 @@ fn backward_on<B: HostBuffers>(
             B::with_values(weight, |w_shape, w| {
                 let [m, k, n] = dims(x_shape, w_shape, &[w_shape[1]]);
                 let d_x = want[0].then(|| {
-                    let mut d_x = vec![0.0f32; m * k];
-                    add_product(
-                        &mut d_x,
-                        [m, n, k],
-                        View::rows(g, n),
-                        View::transposed(w, n),
-                    );
+                    let d_x = product([m, n, k], View::rows(g, n), View::transposed(w, n));
                     B::from_values(d_x, vec![m, k])
                 });
                 let d_w = want[1].then(|| {
-                    let mut d_w = vec![0.0f32; k * n];
-                    add_product(
-                        &mut d_w,
-                        [k, m, n],
-                        View::transposed(x, k),
-                        View::rows(g, n),
-                    );
+                    let d_w = product([k, m, n], View::transposed(x, k), View::rows(g, n));
                     B::from_values(d_w, vec![k, n])
                 });
                 let d_b = want[2].then(|| {
@@ -338,15 +377,19 @@ impl<B: FusedLinearBackend + HostBuffers, C: CheckpointStrategy> FusedLinearBack
     }
 }
 
-/// `layer` on the rows of `x` ([m, d_input]): [m, d_output]. A layer without a bias runs as Burn's.
+/// `layer` on the rows of `x` ([m, d_input]): [m, d_output].
 pub fn linear_rows(layer: &Linear, x: Tensor<2>) -> Tensor<2> {
-    let Some(bias) = &layer.bias else {
-        return layer.forward(x);
-    };
+    affine_rows(x, layer.weight.val(), layer.bias.as_ref().map(|b| b.val()))
+}
+
+/// `x` ([m, k]) · `weight` ([k, n]) + `bias` ([n]) as one op: a block of a Linear's weight, or a product with
+/// no bias, whose zero bias takes no gradient.
+pub fn affine_rows(x: Tensor<2>, weight: Tensor<2>, bias: Option<Tensor<1>>) -> Tensor<2> {
+    let bias = bias.unwrap_or_else(|| Tensor::zeros([weight.dims()[1]], &weight.device()));
     Tensor::from_dispatch(<Dispatch as FusedLinearBackend>::linear_rows(
         x.into_dispatch(),
-        layer.weight.val().into_dispatch(),
-        bias.val().into_dispatch(),
+        weight.into_dispatch(),
+        bias.into_dispatch(),
     ))
 }
 
@@ -388,6 +431,39 @@ mod tests {
                     2e-4,
                 );
             }
+        }
+    }
+
+    /// `set_product` overwrites whatever the buffer held (NaN here, as stale memory may be), on one thread and
+    /// split in two either way, and writes zeros for k = 0; `add_product` adds onto the buffer.
+    #[test]
+    fn set_product_writes_every_value_and_reads_none() {
+        for [m, k, n] in [[3, 4, 5], [384, 128, 128], [64, 96, 256], [6, 0, 4]] {
+            let a: Vec<f32> = (0..m * k).map(|i| (i % 7) as f32 - 3.0).collect();
+            let b: Vec<f32> = (0..k * n).map(|i| (i % 5) as f32 * 0.5 - 1.0).collect();
+            let expected: Vec<f32> = (0..m * n)
+                .map(|o| (0..k).map(|p| a[o / n * k + p] * b[p * n + o % n]).sum())
+                .collect();
+            let mut stale = vec![MaybeUninit::new(f32::NAN); m * n];
+            set_product(&mut stale, [m, k, n], View::rows(&a, k), View::rows(&b, n));
+            // SAFETY: every value was initialised (with NaN) before the product.
+            let written: Vec<f32> = stale.iter().map(|v| unsafe { v.assume_init() }).collect();
+            let mut added = vec![1.0f32; m * n];
+            add_product(&mut added, [m, k, n], View::rows(&a, k), View::rows(&b, n));
+            for ((&w, &s), &e) in written.iter().zip(&added).zip(&expected) {
+                assert!(
+                    (w - e).abs() <= 1e-3 * (1.0 + e.abs()),
+                    "[{m}, {k}, {n}]: {w} vs {e}"
+                );
+                assert!(
+                    (s - 1.0 - e).abs() <= 1e-3 * (1.0 + e.abs()),
+                    "[{m}, {k}, {n}]: {s} vs 1 + {e}"
+                );
+            }
+            assert_eq!(
+                product([m, k, n], View::rows(&a, k), View::rows(&b, n)),
+                written
+            );
         }
     }
 

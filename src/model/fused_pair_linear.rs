@@ -18,7 +18,7 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extension};
 use burn::prelude::*;
 
-use super::fused_linear::{View, add_product};
+use super::fused_linear::{View, add_product, product, set_product};
 use super::fused_message::EdgeList;
 use super::host::{HostBuffers, value_sums};
 use crate::parallel::wide;
@@ -72,24 +72,18 @@ fn forward_host(
 ) -> Vec<f32> {
     let n = edges.num_nodes();
     let (w1, w2, w3) = blocks(w, d, h);
-    let mut p = vec![0.0f32; n * h];
-    let mut q = vec![0.0f32; n * h];
-    add_product(&mut p, [n, d, h], View::rows(x, d), View::rows(w1, h));
-    add_product(&mut q, [n, d, h], View::rows(x, d), View::rows(w2, h));
+    let p = product([n, d, h], View::rows(x, d), View::rows(w1, h));
+    let q = product([n, d, h], View::rows(x, d), View::rows(w2, h));
     let num_edges = edges.sources.len();
-    let mut out = vec![0.0f32; num_edges * h];
+    // Written row by row as it is gathered, not zeroed first.
+    let mut out = Vec::with_capacity(num_edges * h);
+    let b = &b[..h];
     wide(
         #[inline(always)]
         || {
-            for ((o, &i), &j) in out
-                .chunks_exact_mut(h)
-                .zip(&edges.sources)
-                .zip(&edges.targets)
-            {
+            for (&i, &j) in edges.sources.iter().zip(&edges.targets) {
                 let (p, q) = (&p[i * h..(i + 1) * h], &q[j * h..(j + 1) * h]);
-                for (((o, &p), &q), &b) in o.iter_mut().zip(p).zip(q).zip(b) {
-                    *o = p + q + b;
-                }
+                out.extend(p.iter().zip(q).zip(b).map(|((&p, &q), &b)| p + q + b));
             }
         },
     );
@@ -132,13 +126,7 @@ fn backward_host(
     );
     let (w1, w2, w3) = blocks(w, d, h);
     let d_x = want[0].then(|| {
-        let mut d_x = vec![0.0f32; n * d];
-        add_product(
-            &mut d_x,
-            [n, h, d],
-            View::rows(&d_p, h),
-            View::transposed(w1, h),
-        );
+        let mut d_x = product([n, h, d], View::rows(&d_p, h), View::transposed(w1, h));
         add_product(
             &mut d_x,
             [n, h, d],
@@ -148,27 +136,26 @@ fn backward_host(
         d_x
     });
     let grad_f = want[1].then(|| {
-        let mut grad_f = vec![0.0f32; num_edges * d_f];
-        add_product(
-            &mut grad_f,
+        product(
             [num_edges, h, d_f],
             View::rows(g, h),
             View::transposed(w3, h),
-        );
-        grad_f
+        )
     });
     let d_w = want[2].then(|| {
-        let mut d_w = vec![0.0f32; w.len()];
-        let (d_w1, rest) = d_w.split_at_mut(d * h);
+        let mut d_w = Vec::with_capacity(w.len());
+        let (d_w1, rest) = d_w.spare_capacity_mut()[..w.len()].split_at_mut(d * h);
         let (d_w2, d_w3) = rest.split_at_mut(d * h);
-        add_product(d_w1, [d, n, h], View::transposed(x, d), View::rows(&d_p, h));
-        add_product(d_w2, [d, n, h], View::transposed(x, d), View::rows(&d_q, h));
-        add_product(
+        set_product(d_w1, [d, n, h], View::transposed(x, d), View::rows(&d_p, h));
+        set_product(d_w2, [d, n, h], View::transposed(x, d), View::rows(&d_q, h));
+        set_product(
             d_w3,
             [d_f, num_edges, h],
             View::transposed(f, d_f),
             View::rows(g, h),
         );
+        // SAFETY: the three blocks, d · h + d · h + d_f · h values, are all of W's and were all written.
+        unsafe { d_w.set_len(w.len()) };
         d_w
     });
     let d_b = want[3].then(|| value_sums(g, h).into_iter().map(|s| s as f32).collect());
