@@ -1,6 +1,7 @@
 //! Point-BERT's FoldingNet-style decoder: coarse points per group from an MLP, then each folded into four fine
 //! points by a 2×2 grid, optionally laid in a plane of the decoder's choosing.
 
+use crate::model::fused_linear::{affine_rows, linear_rows};
 use crate::model::norm::batch_norm_relu_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
@@ -64,7 +65,7 @@ impl FoldingDecoder {
         let (mc, fine_n) = (self.num_coarse, 4 * self.num_coarse);
         let mut h = features.clone();
         for (i, layer) in self.mlp.iter().enumerate() {
-            h = layer.forward(h);
+            h = linear_rows(layer, h);
             if i + 1 < self.mlp.len() {
                 h = relu(h);
             }
@@ -83,7 +84,7 @@ impl FoldingDecoder {
         let mut f = self.fold_first_layer(features.clone(), grid.clone(), coarse.clone());
         for (i, layer) in self.fold.iter().enumerate() {
             if i > 0 {
-                f = layer.forward(f);
+                f = linear_rows(layer, f);
             }
             if let Some(bn) = self.fold_bn.get(i) {
                 f = batch_norm_relu_rows(bn, f);
@@ -92,8 +93,7 @@ impl FoldingDecoder {
         let mut fine = f.reshape([rows, fine_n, 3]) + centre; // [rows, M, 3]
         if let Some(frame) = &self.frame {
             // offset = A · seed, A = [a0 a1] per coarse point: a0 · seed_x + a1 · seed_y.
-            let a = frame
-                .forward(features)
+            let a = linear_rows(frame, features)
                 .reshape([rows, mc, 1, 6])
                 .expand([rows, mc, 4, 6]);
             let seed = grid.reshape([1, 1, 4, 2]).expand([rows, mc, 4, 2]);
@@ -128,12 +128,10 @@ impl FoldingDecoder {
         let w_global = weight.clone().narrow(0, 0, c);
         let w_seed = weight.clone().narrow(0, c, 2);
         let w_coarse = weight.narrow(0, c + 2, 3);
-        let mut per_group = features.matmul(w_global); // [rows, hidden]
-        if let Some(bias) = &layer.bias {
-            per_group = per_group + bias.val().reshape([1, hidden]);
-        }
-        let per_seed = grid.matmul(w_seed).reshape([1, 1, 4, hidden]);
-        let per_coarse = coarse.reshape([rows * mc, 3]).matmul(w_coarse);
+        let bias = layer.bias.as_ref().map(|b| b.val());
+        let per_group = affine_rows(features, w_global, bias); // [rows, hidden]
+        let per_seed = affine_rows(grid, w_seed, None).reshape([1, 1, 4, hidden]);
+        let per_coarse = affine_rows(coarse.reshape([rows * mc, 3]), w_coarse, None);
         let per_point =
             per_coarse.reshape([rows, mc, 1, hidden]) + per_group.reshape([rows, 1, 1, hidden]);
         (per_point.expand([rows, mc, 4, hidden]) + per_seed).reshape([rows * mc * 4, hidden])

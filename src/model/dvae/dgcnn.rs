@@ -3,6 +3,7 @@
 use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 
+use crate::model::fused_linear::{affine_rows, linear_rows};
 use crate::model::fused_pool::max_over_middle;
 use crate::model::norm::group_norm_leaky_rows;
 
@@ -54,8 +55,8 @@ impl EdgeConv {
         let out = weight.dims()[1];
         let w_difference = weight.clone().narrow(0, 0, c);
         let w_centre = weight.narrow(0, c, c) - w_difference.clone();
-        let neighbour = x.clone().matmul(w_difference).select(0, neighbours); // [rows·k, out]
-        let centre = x.matmul(w_centre).reshape([rows, 1, out]);
+        let neighbour = affine_rows(x.clone(), w_difference, None).select(0, neighbours); // [rows·k, out]
+        let centre = affine_rows(x, w_centre, None).reshape([rows, 1, out]);
         (neighbour.reshape([rows, k, out]) + centre).reshape([rows * k, out])
     }
 }
@@ -119,7 +120,7 @@ impl Dgcnn {
         rows: Option<&OutputRows>,
     ) -> Tensor<3> {
         let [batch, g, c] = features.dims();
-        let mut f = self.input.forward(features.reshape([batch * g, c])); // [rows, w]
+        let mut f = linear_rows(&self.input, features.reshape([batch * g, c])); // [rows, w]
         let mut levels = Vec::with_capacity(self.layers.len());
         for layer in &self.layers {
             f = layer.forward(f, neighbours.clone(), batch, k);
@@ -128,7 +129,7 @@ impl Dgcnn {
         let f = Tensor::cat(levels, 1); // [rows, 18w]
         let f = match rows {
             Some(OutputRows(w_t)) => w_t.clone().matmul(f.transpose()).transpose(),
-            None => self.output.forward(f),
+            None => linear_rows(&self.output, f),
         }; // [rows, output]
         let out = f.dims()[1];
         group_norm_leaky_rows(&self.output_norm, f.reshape([batch, g, out]), SLOPE)

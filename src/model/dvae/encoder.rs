@@ -1,5 +1,6 @@
 //! Point-BERT's group encoder: a mini-PointNet over the M points of each group.
 
+use crate::model::fused_linear::{affine_rows, linear_rows};
 use crate::model::fused_pool::max_over_middle;
 use crate::model::norm::batch_norm_relu_rows;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
@@ -35,12 +36,12 @@ impl GroupEncoder {
     pub fn forward(&self, groups: Tensor<3>) -> Tensor<2> {
         let [rows, m, _] = groups.dims();
         let f = groups.reshape([rows * m, 3]);
-        let f = batch_norm_relu_rows(&self.first_bn, self.first.forward(f)); // [rows·M, h1]
-        let f = self.second.forward(f); // [rows·M, h2]
+        let f = batch_norm_relu_rows(&self.first_bn, linear_rows(&self.first, f)); // [rows·M, h1]
+        let f = linear_rows(&self.second, f); // [rows·M, h2]
         let h2 = f.dims()[1];
         let global = max_over_middle(f.clone().reshape([rows, m, h2])); // [rows, h2]
         let f = batch_norm_relu_rows(&self.third_bn, self.third_layer(global, f, m)); // [rows·M, h3]
-        let f = self.fourth.forward(f); // [rows·M, encoder_dim]
+        let f = linear_rows(&self.fourth, f); // [rows·M, encoder_dim]
         let dim = f.dims()[1];
         max_over_middle(f.reshape([rows, m, dim])) // [rows, encoder_dim]
     }
@@ -58,11 +59,9 @@ impl GroupEncoder {
         let h3 = weight.dims()[1];
         let w_global = weight.clone().narrow(0, 0, h2);
         let w_point = weight.narrow(0, h2, h2);
-        let mut per_group = global.matmul(w_global); // [rows, h3]
-        if let Some(bias) = &self.third.bias {
-            per_group = per_group + bias.val().reshape([1, h3]);
-        }
-        let per_point = f.matmul(w_point).reshape([rows, m, h3]);
+        let bias = self.third.bias.as_ref().map(|b| b.val());
+        let per_group = affine_rows(global, w_global, bias); // [rows, h3]
+        let per_point = affine_rows(f, w_point, None).reshape([rows, m, h3]);
         (per_point + per_group.reshape([rows, 1, h3])).reshape([rows * m, h3])
     }
 }

@@ -16,6 +16,7 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 
 use super::chamfer::chamfer_l1;
+use super::fused_linear::affine_rows;
 use super::fused_softmax::softmax_last;
 use crate::cloud::GroupingConfig;
 
@@ -191,7 +192,7 @@ impl DiscreteVae {
     /// Codebook mixing by `sample` ([batch · G, N]), then the DGCNN and the folding decoder.
     fn decode(&self, input: &GroupedClouds, logits: Tensor<3>, sample: Tensor<2>) -> DvaeOutput {
         let [batch, g, _] = input.centres.dims();
-        let tokens = sample.matmul(self.codebook.val()); // [batch·G, token_dim]
+        let tokens = affine_rows(sample, self.codebook.val(), None); // [batch·G, token_dim]
         let d = tokens.dims()[1];
         let f = self.dgcnn_decode.forward(
             tokens.reshape([batch, g, d]),
