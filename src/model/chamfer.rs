@@ -22,8 +22,17 @@ pub fn nearest_sq_distances(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>
         let far = |n: usize| Tensor::full([batch, n], f32::INFINITY, &device);
         return (far(p), far(q));
     }
-    let host =
-        |t: &Tensor<3>| -> Vec<f32> { t.clone().into_data().try_to_vec_as().unwrap_or_default() };
+    // A CPU backend's read cannot fail; if one did, NaN points give a NaN loss, which training reports, where
+    // an empty buffer would panic in the search below.
+    let host = |t: &Tensor<3>| -> Vec<f32> {
+        let len = t.shape().num_elements();
+        t.clone()
+            .into_data()
+            .try_to_vec_as()
+            .ok()
+            .filter(|v: &Vec<f32>| v.len() == len)
+            .unwrap_or_else(|| vec![f32::NAN; len])
+    };
     let (a_to_b, b_to_a) = nearest_rows(&host(&a), &host(&b), [batch, p, q]);
     let rows = |r: Vec<i64>| {
         let n = r.len();
@@ -87,6 +96,20 @@ pub fn chamfer_l2(a: Tensor<3>, b: Tensor<3>) -> Tensor<1> {
 mod tests {
     use super::*;
     use burn::tensor::Distribution;
+
+    /// A diverged reconstruction (a NaN point) gives a NaN loss for its cloud, not a panic, and leaves the other
+    /// clouds' losses finite.
+    #[test]
+    fn a_nan_point_gives_a_nan_loss() {
+        let device = crate::device::DeviceChoice::Ndarray.device();
+        let a = Tensor::<3>::random([2, 5, 3], Distribution::Normal(0.0, 1.0), &device);
+        let b = Tensor::<3>::random([2, 6, 3], Distribution::Normal(0.0, 1.0), &device);
+        let nan = Tensor::<3>::full([1, 1, 3], f32::NAN, &device);
+        let a = a.slice_assign([0..1, 2..3, 0..3], nan);
+        let loss: Vec<f32> = chamfer_l1(a, b).into_data().try_to_vec().unwrap();
+        assert!(loss[0].is_nan(), "{loss:?}");
+        assert!(loss[1].is_finite(), "{loss:?}");
+    }
 
     /// Squared distances between every point of `a` and every point of `b`.
     ///
