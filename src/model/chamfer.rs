@@ -2,73 +2,27 @@
 
 use burn::prelude::*;
 
-use crate::cloud::knn;
+use super::fused_nearest::nearest_sq_distances_both;
 
 /// For each point of `a` the squared distance to its nearest point of `b`, and the same from `b` to `a`.
 ///
-/// Which point is nearest needs no gradient, so it is found on the host; the distances to those points are then
-/// taken on the device from the gathered points, as explicit differences. The gradient is the minimum's: it
-/// reaches each point and its nearest one only. The [batch, P, Q] distance tensors, and their backward, are never
-/// built.
+/// Which point is nearest needs no gradient, so it is found on the host, and the distances to those points are
+/// taken there too, as explicit differences, in one op with its own backward
+/// ([`super::fused_nearest`]). The gradient is the minimum's: it reaches each point and its nearest one only.
+/// The [batch, P, Q] distance tensors, and their backward, are never built.
 ///
 /// # Shapes
 /// `a`: [batch, P, 3], `b`: [batch, Q, 3]; returns ([batch, P], [batch, Q]).
 pub fn nearest_sq_distances(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
-    let [batch, p, dims] = a.dims();
+    let [batch, p, _] = a.dims();
     let q = b.dims()[1];
-    let device = a.device();
     if p == 0 || q == 0 {
         // Nothing to be near: every point of the other set is infinitely far, and nothing panics.
+        let device = a.device();
         let far = |n: usize| Tensor::full([batch, n], f32::INFINITY, &device);
         return (far(p), far(q));
     }
-    // A CPU backend's read cannot fail; if one did, NaN points give a NaN loss, which training reports, where
-    // an empty buffer would panic in the search below.
-    let host = |t: &Tensor<3>| -> Vec<f32> {
-        let len = t.shape().num_elements();
-        t.clone()
-            .into_data()
-            .try_to_vec_as()
-            .ok()
-            .filter(|v: &Vec<f32>| v.len() == len)
-            .unwrap_or_else(|| vec![f32::NAN; len])
-    };
-    let (a_to_b, b_to_a) = nearest_rows(&host(&a), &host(&b), [batch, p, q]);
-    let rows = |r: Vec<i64>| {
-        let n = r.len();
-        Tensor::<1, Int>::from_data(TensorData::new(r, [n]), &device)
-    };
-    let a = a.reshape([batch * p, dims]);
-    let b = b.reshape([batch * q, dims]);
-    let sq = |x: Tensor<2>, y: Tensor<2>| (x - y).powi_scalar(2).sum_dim(1);
-    let ab = sq(a.clone(), b.clone().select(0, rows(a_to_b)));
-    let ba = sq(b, a.select(0, rows(b_to_a)));
-    (ab.reshape([batch, p]), ba.reshape([batch, q]))
-}
-
-/// The row of each point's nearest point in the other set, both ways, over flat [batch · P, 3] and [batch · Q, 3]
-/// buffers: (for each row of `a`, a row of `b`; for each row of `b`, a row of `a`), by the grouping's own
-/// [`knn`] (ties to the lower index). Clouds run in parallel.
-fn nearest_rows(a: &[f32], b: &[f32], [batch, p, q]: [usize; 3]) -> (Vec<i64>, Vec<i64>) {
-    use rayon::prelude::*;
-    let points = |flat: &[f32]| -> Vec<[f32; 3]> {
-        flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
-    };
-    let (a, b) = (points(a), points(b));
-    let (ab, ba): (Vec<Vec<i64>>, Vec<Vec<i64>>) = (0..batch)
-        .into_par_iter()
-        .map(|k| {
-            let (xs, ys) = (&a[k * p..(k + 1) * p], &b[k * q..(k + 1) * q]);
-            let rows = |nearest: Vec<u32>, first: usize| -> Vec<i64> {
-                nearest
-                    .into_iter()
-                    .map(|j| (first + j as usize) as i64)
-                    .collect()
-            };
-            (rows(knn(xs, ys, 1), k * q), rows(knn(ys, xs, 1), k * p))
-        })
-        .unzip();
-    (ab.concat(), ba.concat())
+    nearest_sq_distances_both(a, b)
 }
 
 /// Chamfer-L1 as Point-BERT defines it: the mean of the two directions' mean Euclidean nearest distances.
@@ -140,22 +94,33 @@ mod tests {
         )
     }
 
+    /// Values and gradients equal the minima of the whole distance tensor, on both backends.
     #[test]
     fn host_nearest_points_give_the_minimum_and_its_gradient() {
-        let device = crate::device::DeviceChoice::Ndarray.device().autodiff();
-        let a =
-            Tensor::<3>::random([3, 5, 3], Distribution::Normal(0.0, 1.0), &device).require_grad();
-        let b =
-            Tensor::<3>::random([3, 7, 3], Distribution::Normal(0.0, 1.0), &device).require_grad();
-        let (ab, ba) = nearest_sq_distances(a.clone(), b.clone());
-        let (ab_ref, ba_ref) = nearest_by_minimum(a.clone(), b.clone());
-        crate::model::assert_close(ab.clone(), ab_ref.clone(), 1e-5);
-        crate::model::assert_close(ba.clone(), ba_ref.clone(), 1e-5);
-        // Weighted so that the two directions' gradients do not cancel into a match by accident.
-        let grads = (ab.sum() + ba.sum() * 3.0).backward();
-        let grads_ref = (ab_ref.sum() + ba_ref.sum() * 3.0).backward();
-        for x in [&a, &b] {
-            crate::model::assert_close(x.grad(&grads).unwrap(), x.grad(&grads_ref).unwrap(), 1e-5);
+        for choice in [
+            crate::device::DeviceChoice::Ndarray,
+            crate::device::DeviceChoice::Flex,
+        ] {
+            let device = choice.device().autodiff();
+            let random = |n: usize| {
+                Tensor::<3>::random([3, n, 3], Distribution::Normal(0.0, 1.0), &device)
+                    .require_grad()
+            };
+            let (a, b) = (random(5), random(7));
+            let (ab, ba) = nearest_sq_distances(a.clone(), b.clone());
+            let (ab_ref, ba_ref) = nearest_by_minimum(a.clone(), b.clone());
+            crate::model::assert_close(ab.clone(), ab_ref.clone(), 1e-5);
+            crate::model::assert_close(ba.clone(), ba_ref.clone(), 1e-5);
+            // Weighted so that the two directions' gradients do not cancel into a match by accident.
+            let grads = (ab.sum() + ba.sum() * 3.0).backward();
+            let grads_ref = (ab_ref.sum() + ba_ref.sum() * 3.0).backward();
+            for x in [&a, &b] {
+                crate::model::assert_close(
+                    x.grad(&grads).unwrap(),
+                    x.grad(&grads_ref).unwrap(),
+                    1e-5,
+                );
+            }
         }
     }
 

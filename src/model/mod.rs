@@ -7,6 +7,7 @@ pub mod edge_update;
 pub mod fused_group_norm;
 pub mod fused_linear;
 pub mod fused_message;
+pub mod fused_nearest;
 pub mod fused_norm;
 pub mod fused_pair_linear;
 pub mod fused_pool;
