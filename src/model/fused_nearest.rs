@@ -1,7 +1,7 @@
 //! The squared distance from each point to its nearest point of the other set, both ways, as one backend op with
 //! its own backward: the dVAE loss's Chamfer terms.
 //!
-//! Composed, it was a read of both clouds into new host vectors (ndarray builds them element by element), two
+//! Composed, it was a read of both clouds into new host vectors (ndarray built them element by element), two
 //! row gathers (ndarray's `select` appends row by row), a difference, a square and a sum, with a scatter-add for
 //! each gather in backward: about a tenth of an ndarray `dvae_train` step. Here forward reads the buffers in
 //! place and writes the distances; backward writes each pair's two gradient rows. The gradient is the
@@ -53,26 +53,23 @@ fn dims(a: &[usize], b: &[usize]) -> (usize, usize, usize) {
     (a[0], a[1], b[1])
 }
 
-fn point(values: &[f32], row: usize) -> [f32; 3] {
-    [values[3 * row], values[3 * row + 1], values[3 * row + 2]]
-}
-
 fn sq_distance(x: [f32; 3], y: [f32; 3]) -> f32 {
     (0..3).map(|c| (x[c] - y[c]) * (x[c] - y[c])).sum()
 }
 
+/// A flat buffer of coordinates as its points, in place.
+fn points(flat: &[f32]) -> &[[f32; 3]] {
+    flat.as_chunks::<3>().0
+}
+
 /// Each point's nearest row in the other set, by the grouping's own [`knn`] (ties to the lower index); clouds
 /// run in parallel.
-fn nearest(a: &[f32], b: &[f32], (batch, p, q): (usize, usize, usize)) -> Nearest {
+fn nearest(a: &[[f32; 3]], b: &[[f32; 3]], (batch, p, q): (usize, usize, usize)) -> Nearest {
     use rayon::prelude::*;
-    let points = |flat: &[f32]| -> Vec<[f32; 3]> {
-        flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
-    };
-    let (pa, pb) = (points(a), points(b));
     let (ab, ba): (Vec<Vec<usize>>, Vec<Vec<usize>>) = (0..batch)
         .into_par_iter()
         .map(|k| {
-            let (xs, ys) = (&pa[k * p..(k + 1) * p], &pb[k * q..(k + 1) * q]);
+            let (xs, ys) = (&a[k * p..(k + 1) * p], &b[k * q..(k + 1) * q]);
             let rows = |nearest: Vec<u32>, first: usize| -> Vec<usize> {
                 nearest.into_iter().map(|j| first + j as usize).collect()
             };
@@ -88,55 +85,60 @@ fn nearest(a: &[f32], b: &[f32], (batch, p, q): (usize, usize, usize)) -> Neares
     }
 }
 
-fn forward_host(a: &[f32], b: &[f32], nearest: &Nearest) -> Vec<f32> {
+fn forward_host(a: &[[f32; 3]], b: &[[f32; 3]], nearest: &Nearest) -> Vec<f32> {
     let Nearest { batch, p, q, .. } = *nearest;
     let mut out = Vec::with_capacity(batch * (p + q));
     for k in 0..batch {
-        let to_b =
-            (k * p..(k + 1) * p).map(|i| sq_distance(point(a, i), point(b, nearest.a_to_b[i])));
-        out.extend(to_b);
-        let to_a =
-            (k * q..(k + 1) * q).map(|j| sq_distance(point(b, j), point(a, nearest.b_to_a[j])));
-        out.extend(to_a);
+        out.extend((k * p..(k + 1) * p).map(|i| sq_distance(a[i], b[nearest.a_to_b[i]])));
+        out.extend((k * q..(k + 1) * q).map(|j| sq_distance(b[j], a[nearest.b_to_a[j]])));
     }
     out
 }
 
-/// The gradients of a and b from the output's `grad` ([batch, P + Q]): 2 (x − y) · g onto each point x and its
-/// negative onto its nearest y.
-fn backward_host(grad: &[f32], a: &[f32], b: &[f32], nearest: &Nearest) -> (Vec<f32>, Vec<f32>) {
-    let Nearest { batch, p, q, .. } = *nearest;
-    let (mut d_a, mut d_b) = (vec![0.0f32; a.len()], vec![0.0f32; b.len()]);
-    let add = |d: &mut [f32], row: usize, v: [f32; 3], scale: f32| {
+/// One direction's share of the gradients: for each of cloud k's points x (rows `rows` of `xs`), with `g` its
+/// distances' gradient, 2 (x − y) · g onto x and its negative onto its nearest y of `ys`.
+fn add_pair_gradients(
+    (d_x, d_y): (&mut [[f32; 3]], &mut [[f32; 3]]),
+    (xs, ys): (&[[f32; 3]], &[[f32; 3]]),
+    rows: std::ops::Range<usize>,
+    nearest: &[usize],
+    g: &[f32],
+) {
+    for (i, &g) in rows.zip(g) {
+        let j = nearest[i];
         for c in 0..3 {
-            d[3 * row + c] += v[c] * scale;
-        }
-    };
-    for k in 0..batch {
-        let g = &grad[k * (p + q)..(k + 1) * (p + q)];
-        for (r, i) in (k * p..(k + 1) * p).enumerate() {
-            let j = nearest.a_to_b[i];
-            let (x, y) = (point(a, i), point(b, j));
-            let diff = [x[0] - y[0], x[1] - y[1], x[2] - y[2]];
-            add(&mut d_a, i, diff, 2.0 * g[r]);
-            add(&mut d_b, j, diff, -2.0 * g[r]);
-        }
-        for (r, j) in (k * q..(k + 1) * q).enumerate() {
-            let i = nearest.b_to_a[j];
-            let (y, x) = (point(b, j), point(a, i));
-            let diff = [y[0] - x[0], y[1] - x[1], y[2] - x[2]];
-            add(&mut d_b, j, diff, 2.0 * g[p + r]);
-            add(&mut d_a, i, diff, -2.0 * g[p + r]);
+            let v = 2.0 * (xs[i][c] - ys[j][c]) * g;
+            d_x[i][c] += v;
+            d_y[j][c] -= v;
         }
     }
-    (d_a, d_b)
+}
+
+/// The gradients of a and b from the output's `grad` ([batch, P + Q]), both directions.
+fn backward_host(
+    grad: &[f32],
+    a: &[[f32; 3]],
+    b: &[[f32; 3]],
+    nearest: &Nearest,
+) -> (Vec<f32>, Vec<f32>) {
+    let Nearest { batch, p, q, .. } = *nearest;
+    let (mut d_a, mut d_b) = (vec![[0.0f32; 3]; a.len()], vec![[0.0f32; 3]; b.len()]);
+    for k in 0..batch {
+        let (g_ab, g_ba) = grad[k * (p + q)..(k + 1) * (p + q)].split_at(p);
+        let (rows_a, rows_b) = (k * p..(k + 1) * p, k * q..(k + 1) * q);
+        add_pair_gradients((&mut d_a, &mut d_b), (a, b), rows_a, &nearest.a_to_b, g_ab);
+        add_pair_gradients((&mut d_b, &mut d_a), (b, a), rows_b, &nearest.b_to_a, g_ba);
+    }
+    (d_a.into_flattened(), d_b.into_flattened())
 }
 
 /// The forward on a CPU backend's buffers, with the nearest rows that backward needs.
 fn forward_on<B: HostBuffers>(a: &FloatTensor<B>, b: &FloatTensor<B>) -> (FloatTensor<B>, Nearest) {
     let (out, nearest) = B::with_values(a, |a_shape, a| {
         B::with_values(b, |b_shape, b| {
-            let nearest = nearest(a, b, dims(a_shape, b_shape));
+            let dims = dims(a_shape, b_shape);
+            let (a, b) = (points(a), points(b));
+            let nearest = nearest(a, b, dims);
             (forward_host(a, b, &nearest), nearest)
         })
     });
@@ -173,7 +175,7 @@ impl<B: HostBuffers> Backward<B, 2> for NearestBackward {
         let (shapes, d_a, d_b) = B::with_values(&grad, |_, g| {
             B::with_values(a, |a_shape, a| {
                 B::with_values(b, |b_shape, b| {
-                    let (d_a, d_b) = backward_host(g, a, b, nearest);
+                    let (d_a, d_b) = backward_host(g, points(a), points(b), nearest);
                     ((a_shape.to_vec(), b_shape.to_vec()), d_a, d_b)
                 })
             })
