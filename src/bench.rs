@@ -72,7 +72,7 @@ fn time(repeats: Repeats, mut f: impl FnMut()) -> f64 {
 /// parameter where it would update it in place.
 fn time_steps<M: Module>(repeats: Repeats, model: M, loss: impl Fn(&M) -> Tensor<1>) -> f64 {
     let mut model = Some(model);
-    let mut optim = crate::train::adam::adam_optimizer(&AdamConfig::new());
+    let mut optim = crate::ops::adam_optimizer(&AdamConfig::new());
     time(repeats, || {
         let m = model.take().expect("every step puts the model back");
         let grads = GradientsParams::from_grads(loss(&m).backward(), &m);

@@ -15,6 +15,7 @@ pub mod error;
 pub mod eval;
 pub mod graph;
 pub mod model;
+pub mod ops;
 pub mod parallel;
 pub mod progress;
 pub mod rl;

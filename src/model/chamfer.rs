@@ -2,13 +2,13 @@
 
 use burn::prelude::*;
 
-use super::fused_nearest::nearest_sq_distances_both;
+use crate::ops::nearest::nearest_sq_distances_both;
 
 /// For each point of `a` the squared distance to its nearest point of `b`, and the same from `b` to `a`.
 ///
 /// Which point is nearest needs no gradient, so it is found on the host, and the distances to those points are
 /// taken there too, as explicit differences, in one op with its own backward
-/// ([`super::fused_nearest`]). The gradient is the minimum's: it reaches each point and its nearest one only.
+/// ([`crate::ops::nearest`]). The gradient is the minimum's: it reaches each point and its nearest one only.
 /// The [batch, P, Q] distance tensors, and their backward, are never built.
 ///
 /// # Shapes
@@ -109,13 +109,13 @@ mod tests {
             let (a, b) = (random(5), random(7));
             let (ab, ba) = nearest_sq_distances(a.clone(), b.clone());
             let (ab_ref, ba_ref) = nearest_by_minimum(a.clone(), b.clone());
-            crate::model::assert_close(ab.clone(), ab_ref.clone(), 1e-5);
-            crate::model::assert_close(ba.clone(), ba_ref.clone(), 1e-5);
+            crate::ops::assert_close(ab.clone(), ab_ref.clone(), 1e-5);
+            crate::ops::assert_close(ba.clone(), ba_ref.clone(), 1e-5);
             // Weighted so that the two directions' gradients do not cancel into a match by accident.
             let grads = (ab.sum() + ba.sum() * 3.0).backward();
             let grads_ref = (ab_ref.sum() + ba_ref.sum() * 3.0).backward();
             for x in [&a, &b] {
-                crate::model::assert_close(
+                crate::ops::assert_close(
                     x.grad(&grads).unwrap(),
                     x.grad(&grads_ref).unwrap(),
                     1e-5,

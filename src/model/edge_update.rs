@@ -8,10 +8,10 @@ use burn::tensor::activation::sigmoid;
 
 use std::sync::Arc;
 
-use super::fused_linear::linear_rows;
-use super::fused_message::EdgeList;
-use super::fused_pair_linear::pair_linear;
 use super::norm::{batch_norm_relu_rows, batch_norm_rows};
+use crate::ops::linear::linear_rows;
+use crate::ops::message::EdgeList;
+use crate::ops::pair_linear::pair_linear;
 
 /// χ_ij's layout.
 pub const CONF: usize = 0;
@@ -158,25 +158,21 @@ mod tests {
                 ],
                 1,
             ));
-            crate::model::assert_close(factored.clone(), concatenated.clone(), 1e-5);
+            crate::ops::assert_close(factored.clone(), concatenated.clone(), 1e-5);
             let w = Tensor::<2>::random([5, 8], Distribution::Normal(0.0, 1.0), &device);
             let ours = (factored * w.clone()).sum().backward();
             let reference = (concatenated * w).sum().backward();
             for t in [&x, &e, &g] {
-                crate::model::assert_close(
-                    t.grad(&ours).unwrap(),
-                    t.grad(&reference).unwrap(),
-                    1e-5,
-                );
+                crate::ops::assert_close(t.grad(&ours).unwrap(), t.grad(&reference).unwrap(), 1e-5);
             }
             let layer = &net.layers[0];
-            crate::model::assert_close(
+            crate::ops::assert_close(
                 layer.weight.grad(&ours).unwrap(),
                 layer.weight.grad(&reference).unwrap(),
                 1e-5,
             );
             let bias = layer.bias.as_ref().unwrap();
-            crate::model::assert_close(
+            crate::ops::assert_close(
                 bias.grad(&ours).unwrap(),
                 bias.grad(&reference).unwrap(),
                 1e-5,

@@ -7,9 +7,9 @@
 
 use std::sync::Arc;
 
-use super::fused_linear::linear_rows;
-use super::fused_message::{EdgeList, relu_message_sum};
 use super::norm::batch_norm_relu_rows;
+use crate::ops::linear::linear_rows;
+use crate::ops::message::{EdgeList, relu_message_sum};
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::IndexingUpdateOp;
@@ -191,7 +191,7 @@ mod tests {
             let (sources, targets) = split_edge_index(index);
             let messages = conv.message(x.clone().select(0, sources), e);
             let composed = conv.update(x, conv.aggregate(messages, targets, 4));
-            crate::model::assert_close(fused, composed, 1e-5);
+            crate::ops::assert_close(fused, composed, 1e-5);
         }
     }
 
@@ -212,7 +212,7 @@ mod tests {
                 let edges = Arc::new(EdgeList::new(&index, 4));
                 let shortcut = conv.forward_from_zero_edges(x.clone(), &edges);
                 let plain = conv.forward(x.clone(), index, zeros);
-                crate::model::assert_close(shortcut.clone(), plain.clone(), 1e-5);
+                crate::ops::assert_close(shortcut.clone(), plain.clone(), 1e-5);
                 let w = Tensor::<2>::random([4, 4], Distribution::Normal(0.0, 1.0), &device);
                 let g_shortcut = (shortcut * w.clone()).sum().backward();
                 let g_plain = (plain * w).sum().backward();
@@ -224,15 +224,15 @@ mod tests {
                     ),
                 ];
                 for (a, b) in pairs {
-                    crate::model::assert_close(a.unwrap(), b.unwrap(), 1e-5);
+                    crate::ops::assert_close(a.unwrap(), b.unwrap(), 1e-5);
                 }
                 let bias = conv.edge_lin.bias.as_ref().unwrap();
-                crate::model::assert_close(
+                crate::ops::assert_close(
                     bias.grad(&g_shortcut).unwrap(),
                     bias.grad(&g_plain).unwrap(),
                     1e-5,
                 );
-                crate::model::assert_close(
+                crate::ops::assert_close(
                     conv.eps.grad(&g_shortcut).unwrap(),
                     conv.eps.grad(&g_plain).unwrap(),
                     1e-5,

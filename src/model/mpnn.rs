@@ -8,9 +8,9 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use super::edge_update::{EdgeUpdate, EdgeUpdateConfig, JOINT_VECTOR_DIM};
-use super::fused_linear::linear_rows;
-use super::fused_message::EdgeList;
 use super::gine::{Aggregation, GineConv, GineConvConfig};
+use crate::ops::linear::linear_rows;
+use crate::ops::message::EdgeList;
 
 #[derive(Config, Debug)]
 pub struct MpnnConfig {

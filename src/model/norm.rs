@@ -3,14 +3,14 @@
 //! Burn's modules take channels-first input, so rows had to be transposed into them and back, and its BatchNorm
 //! in training transposes again to take its statistics; each copy is differentiated too. Here the statistics are
 //! means over the rows as they lie. Same modules, same records, same maths. BatchNorm in training is one op with
-//! its own backward ([`super::fused_norm`]), and takes the ReLU that follows it when there is one; measured on
+//! its own backward ([`crate::ops::batch_norm`]), and takes the ReLU that follows it when there is one; measured on
 //! flex, forward plus backward with ReLU: [65536, 64] 50 → 17 ms, [384, 128] 0.20 → 0.12 ms.
 
 use burn::nn::{BatchNorm, GroupNorm};
 use burn::prelude::*;
 
-use super::fused_group_norm::group_norm_leaky;
-use super::fused_norm::batch_norm_train;
+use crate::ops::batch_norm::batch_norm_train;
+use crate::ops::group_norm::group_norm_leaky;
 
 /// `norm` applied to `x` ([rows, C]); returns [rows, C].
 pub fn batch_norm_rows(norm: &BatchNorm, x: Tensor<2>) -> Tensor<2> {
@@ -44,7 +44,7 @@ fn normalise(norm: &BatchNorm, x: Tensor<2>, relu: bool) -> Tensor<2> {
     output
 }
 
-/// LeakyReLU(`norm`(`x`)) with `slope`, one op ([`super::fused_group_norm`]) where `norm` is affine, as every
+/// LeakyReLU(`norm`(`x`)) with `slope`, one op ([`crate::ops::group_norm`]) where `norm` is affine, as every
 /// GroupNorm here is.
 pub fn group_norm_leaky_rows(norm: &GroupNorm, x: Tensor<3>, slope: f64) -> Tensor<3> {
     match (&norm.gamma, &norm.beta) {
@@ -89,7 +89,7 @@ mod tests {
     use burn::tensor::Distribution;
 
     fn close(a: Tensor<2>, b: Tensor<2>) {
-        crate::model::assert_close(a, b, 1e-4);
+        crate::ops::assert_close(a, b, 1e-4);
     }
 
     #[test]

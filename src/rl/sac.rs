@@ -12,7 +12,7 @@ use rand::{RngExt, SeedableRng};
 use super::replay::Batch;
 use crate::atomic::{load_module_checked, save_module_atomic};
 use crate::error::Error;
-use crate::train::adam::adam_optimizer;
+use crate::ops::adam_optimizer;
 use std::path::Path;
 
 #[derive(Config, Debug)]

@@ -303,7 +303,7 @@ pub fn train_asdf(
     let model = config.model.init(&device.clone().autodiff());
     let result = training.launch(Learner::new(
         model,
-        super::adam::adam_optimizer(&config.optimizer),
+        crate::ops::adam_optimizer(&config.optimizer),
         config.learning_rate,
     ));
     save_module_atomic(result.model.clone(), &dir.join(ASDF_FILE))?;

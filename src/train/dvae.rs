@@ -253,7 +253,7 @@ pub fn pretrain_tokenizer(
     let model = config.model.init(&device.clone().autodiff());
     let result = training.launch(Learner::new(
         model,
-        super::adam::adam_optimizer(&config.optimizer),
+        crate::ops::adam_optimizer(&config.optimizer),
         config.learning_rate,
     ));
 

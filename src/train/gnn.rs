@@ -453,7 +453,7 @@ pub fn train_gnn(
     };
     let result = training.launch(Learner::new(
         model,
-        super::adam::adam_optimizer(&config.optimizer),
+        crate::ops::adam_optimizer(&config.optimizer),
         scheduler,
     ));
     let path = dir.join(GNN_FILE);

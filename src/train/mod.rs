@@ -1,6 +1,5 @@
 //! Training with Burn's Learner: the tokenizer's pretraining and its metrics.
 
-pub mod adam;
 pub mod asdf;
 pub mod dvae;
 pub mod embeddings;

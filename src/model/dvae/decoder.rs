@@ -1,8 +1,8 @@
 //! Point-BERT's FoldingNet-style decoder: coarse points per group from an MLP, then each folded into four fine
 //! points by a 2×2 grid, optionally laid in a plane of the decoder's choosing.
 
-use crate::model::fused_linear::{affine_rows, linear_rows};
 use crate::model::norm::batch_norm_relu_rows;
+use crate::ops::linear::{affine_rows, linear_rows};
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
@@ -141,7 +141,7 @@ impl FoldingDecoder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::assert_close;
+    use crate::ops::assert_close;
     use burn::tensor::Distribution;
 
     #[test]

@@ -3,9 +3,9 @@
 use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 
-use crate::model::fused_linear::{affine_rows, linear_rows};
-use crate::model::fused_pool::max_over_middle;
 use crate::model::norm::group_norm_leaky_rows;
+use crate::ops::linear::{affine_rows, linear_rows};
+use crate::ops::max_pool::max_over_middle;
 
 /// One EdgeConv: for each centre and each of its k neighbours, [x_j − x_i, x_i] through a kernel-1 Conv2d
 /// (a Linear), GroupNorm(4), LeakyReLU(0.2), then the max over neighbours.
@@ -158,7 +158,7 @@ mod tests {
             .linear
             .forward(Tensor::cat(vec![x_j - x_i.clone(), x_i], 2).reshape([rows * k, 2 * c]));
         assert_eq!(factored.dims(), [rows * k, 8]);
-        crate::model::assert_close(factored, concatenated, 1e-5);
+        crate::ops::assert_close(factored, concatenated, 1e-5);
     }
 
     #[test]
@@ -180,7 +180,7 @@ mod tests {
             let plain = net.forward(features.clone(), neighbours.clone(), k);
             let rows = net.forward_with(features, neighbours, k, Some(&net.output_rows()));
             assert_eq!(rows.dims(), [batch, g, 8]);
-            crate::model::assert_close(
+            crate::ops::assert_close(
                 rows.reshape([batch * g, 8]),
                 plain.reshape([batch * g, 8]),
                 1e-4,

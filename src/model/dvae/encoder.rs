@@ -1,8 +1,8 @@
 //! Point-BERT's group encoder: a mini-PointNet over the M points of each group.
 
-use crate::model::fused_linear::{affine_rows, linear_rows};
-use crate::model::fused_pool::max_over_middle;
 use crate::model::norm::batch_norm_relu_rows;
+use crate::ops::linear::{affine_rows, linear_rows};
+use crate::ops::max_pool::max_over_middle;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 
@@ -88,6 +88,6 @@ mod tests {
             Tensor::cat(vec![expanded, f.reshape([rows, m, h2])], 2).reshape([rows * m, 2 * h2]),
         );
         assert_eq!(factored.dims(), [rows * m, 5]);
-        crate::model::assert_close(factored, concatenated, 1e-5);
+        crate::ops::assert_close(factored, concatenated, 1e-5);
     }
 }

@@ -3,7 +3,7 @@
 use burn::prelude::*;
 use burn::tensor::Distribution;
 
-use crate::model::fused_softmax::gumbel_softmax_last;
+use crate::ops::softmax::gumbel_softmax_last;
 
 /// softmax((logits + g) / τ) over the last dimension, g ~ Gumbel(0, 1). With `hard`, the forward value is the
 /// one-hot argmax and the gradient is the soft sample's.

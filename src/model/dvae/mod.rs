@@ -16,9 +16,9 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 
 use super::chamfer::chamfer_l1;
-use super::fused_linear::affine_rows;
-use super::fused_softmax::softmax_last;
 use crate::cloud::GroupingConfig;
+use crate::ops::linear::affine_rows;
+use crate::ops::softmax::softmax_last;
 
 /// Every size of the tokenizer. The defaults pretrain in minutes on 2 cores; `configs/dvae_paper.json` holds
 /// the authors' sizes (1024 points, 64 × 32 groups, 8192 tokens of dimension 768, DGCNN width 128).

@@ -40,7 +40,7 @@ pub fn adam_optimizer(config: &AdamConfig) -> ModuleOptimizer {
 pub const TINY_GRAD: f32 = 1e-15;
 pub const TINY_MOMENT: f32 = 1e-30;
 
-/// Values from which a parameter's update is split in two, half on [`crate::model::helper`]'s thread.
+/// Values from which a parameter's update is split in two, half on [`crate::ops::helper_thread`]'s thread.
 const SPLIT_MIN: usize = 1 << 15;
 
 fn flush(x: f32, tiny: f32) -> f32 {
@@ -136,7 +136,7 @@ impl Optimizer for FusedAdam {
             let (m0, m1) = ms.split_at_mut(half);
             let (v0, v1) = vs.split_at_mut(half);
             let (g0, g1) = gs.split_at(half);
-            crate::model::helper::join(|| update(p0, g0, m0, v0), || update(p1, g1, m1, v1));
+            crate::ops::helper_thread::join(|| update(p0, g0, m0, v0), || update(p1, g1, m1, v1));
         }
         let tensor = |data| Tensor::<D>::from_data(data, &device);
         let momentum = AdaptiveMomentumState::new(time, tensor(m), tensor(v));

@@ -9,17 +9,13 @@
 // Burn 0.22 marks ndarray deprecated in favour of flex; the user asked for ndarray, so both get the op.
 #![allow(deprecated)]
 
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Dispatch, backend_extension};
+use burn::prelude::*;
 use std::sync::Arc;
 
-use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
-use burn::backend::autodiff::grads::Gradients;
-use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
-use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, Dispatch, Flex, NdArray, backend_extension};
-use burn::prelude::*;
-
-use super::host::HostBuffers;
-use crate::parallel::wide;
+mod backward;
+mod forward;
 
 /// The graph's edges on the host: each edge's source and target node, and one over each node's in-degree (for
 /// a mean). Read once per forward pass and shared by its layers.
@@ -79,176 +75,6 @@ pub trait FusedMessageBackend: Backend {
     ) -> FloatTensor<Self>;
 }
 
-/// Row `r` of a row-major buffer of width `d`.
-fn row(values: &[f32], d: usize, r: usize) -> &[f32] {
-    &values[r * d..(r + 1) * d]
-}
-
-fn row_mut(values: &mut [f32], d: usize, r: usize) -> &mut [f32] {
-    &mut values[r * d..(r + 1) * d]
-}
-
-/// The width of x [num_nodes, d] and w [num_edges or 1, d], and whether w is one shared row.
-///
-/// # Panics
-/// When they do not match the edge list: layer widths and edge lists are the model's, not user data.
-fn width(x: &[usize], w: &[usize], edges: &EdgeList) -> (usize, bool) {
-    assert!(
-        x.len() == 2
-            && w.len() == 2
-            && x[0] == edges.num_nodes()
-            && (w[0] == edges.sources.len() || w[0] == 1)
-            && x[1] == w[1],
-        "message sum: x {x:?} and w {w:?} do not fit {} nodes and {} edges",
-        edges.num_nodes(),
-        edges.sources.len()
-    );
-    (x[1], w[0] == 1 && edges.sources.len() != 1)
-}
-
-fn forward_host(
-    x: &[f32],
-    w: &[f32],
-    (d, shared): (usize, bool),
-    edges: &EdgeList,
-    mean: bool,
-) -> Vec<f32> {
-    let mut out = vec![0.0f32; edges.num_nodes() * d];
-    wide(
-        #[inline(always)]
-        || {
-            for (e, (&s, &t)) in edges.sources.iter().zip(&edges.targets).enumerate() {
-                let (x, w) = (row(x, d, s), row(w, d, if shared { 0 } else { e }));
-                let scale = edges.weight(t, mean);
-                for (o, (&x, &w)) in row_mut(&mut out, d, t).iter_mut().zip(x.iter().zip(w)) {
-                    *o += (x + w).max(0.0) * scale;
-                }
-            }
-        },
-    );
-    out
-}
-
-/// The gradients of x and w from the output's: each edge's is its target's, masked where the ReLU was off.
-fn backward_host(
-    grad: &[f32],
-    x: &[f32],
-    w: &[f32],
-    (d, shared): (usize, bool),
-    edges: &EdgeList,
-    mean: bool,
-) -> (Vec<f32>, Vec<f32>) {
-    let mut d_x = vec![0.0f32; x.len()];
-    let mut d_w = vec![0.0f32; w.len()];
-    let mut d_message = vec![0.0f32; d];
-    wide(
-        #[inline(always)]
-        || {
-            for (e, (&s, &t)) in edges.sources.iter().zip(&edges.targets).enumerate() {
-                let we = if shared { 0 } else { e };
-                let (x, w, g) = (row(x, d, s), row(w, d, we), row(grad, d, t));
-                let scale = edges.weight(t, mean);
-                for ((o, &g), (&x, &w)) in d_message.iter_mut().zip(g).zip(x.iter().zip(w)) {
-                    *o = if x + w > 0.0 { g * scale } else { 0.0 };
-                }
-                for (o, &g) in row_mut(&mut d_x, d, s).iter_mut().zip(&d_message) {
-                    *o += g;
-                }
-                for (o, &g) in row_mut(&mut d_w, d, we).iter_mut().zip(&d_message) {
-                    *o += g;
-                }
-            }
-        },
-    );
-    (d_x, d_w)
-}
-
-fn forward_on<B: HostBuffers>(
-    x: &FloatTensor<B>,
-    w: &FloatTensor<B>,
-    edges: &EdgeList,
-    mean: bool,
-) -> FloatTensor<B> {
-    let (d, out) = B::with_values(x, |x_shape, x| {
-        B::with_values(w, |w_shape, w| {
-            let width = width(x_shape, w_shape, edges);
-            (width.0, forward_host(x, w, width, edges, mean))
-        })
-    });
-    B::from_values(out, vec![edges.num_nodes(), d])
-}
-
-macro_rules! host_impl {
-    ($backend:ty) => {
-        impl FusedMessageBackend for $backend {
-            fn relu_message_sum(
-                x: FloatTensor<Self>,
-                w: FloatTensor<Self>,
-                edges: Arc<EdgeList>,
-                mean: bool,
-            ) -> FloatTensor<Self> {
-                forward_on::<Self>(&x, &w, &edges, mean)
-            }
-        }
-    };
-}
-
-host_impl!(Flex);
-host_impl!(NdArray);
-
-/// The op's node: it keeps x, w, the edge list and whether the aggregation is the mean.
-#[derive(Debug)]
-struct MessageBackward;
-
-impl<B: HostBuffers> Backward<B, 2> for MessageBackward {
-    type State = (FloatTensor<B>, FloatTensor<B>, Arc<EdgeList>, bool);
-
-    fn backward(self, ops: Ops<Self::State, 2>, grads: &mut Gradients, _: &mut Checkpointer) {
-        let grad = grads.consume::<B>(&ops.node);
-        let (x, w, edges, mean) = &ops.state;
-        let (shapes, d_x, d_w) = B::with_values(&grad, |_, g| {
-            B::with_values(x, |x_shape, x| {
-                B::with_values(w, |w_shape, w| {
-                    let width = width(x_shape, w_shape, edges);
-                    let (d_x, d_w) = backward_host(g, x, w, width, edges, *mean);
-                    ((x_shape.to_vec(), w_shape.to_vec()), d_x, d_w)
-                })
-            })
-        });
-        let [node_x, node_w] = ops.parents;
-        if let Some(node) = node_x {
-            grads.register::<B>(node.id, B::from_values(d_x, shapes.0));
-        }
-        if let Some(node) = node_w {
-            grads.register::<B>(node.id, B::from_values(d_w, shapes.1));
-        }
-    }
-}
-
-impl<B: FusedMessageBackend + HostBuffers, C: CheckpointStrategy> FusedMessageBackend
-    for Autodiff<B, C>
-{
-    fn relu_message_sum(
-        x: FloatTensor<Self>,
-        w: FloatTensor<Self>,
-        edges: Arc<EdgeList>,
-        mean: bool,
-    ) -> FloatTensor<Self> {
-        let output = forward_on::<B>(x.primitive(), w.primitive(), &edges, mean);
-        match MessageBackward
-            .prepare::<C>([x.node(), w.node()])
-            .compute_bound()
-            .stateful()
-        {
-            OpsKind::Tracked(prep) => prep.finish(
-                (x.into_primitive(), w.into_primitive(), edges, mean),
-                output,
-            ),
-            OpsKind::UnTracked(prep) => prep.finish(output),
-        }
-    }
-}
-
 /// [`FusedMessageBackend::relu_message_sum`] on tensors: `x` [num_nodes, d] and `w` [num_edges, d] (or [1, d],
 /// shared by every edge) to [num_nodes, d], the sum over each node's edges or, with `mean`, their mean.
 pub fn relu_message_sum(
@@ -304,12 +130,12 @@ mod tests {
                     );
                     composed = composed / degree.clamp_min(1.0);
                 }
-                crate::model::assert_close(ours.clone(), composed.clone(), 1e-5);
+                crate::ops::assert_close(ours.clone(), composed.clone(), 1e-5);
                 let weights = Tensor::<2>::random([5, 6], Distribution::Normal(0.0, 1.0), &device);
                 let g_ours = (ours * weights.clone()).sum().backward();
                 let g_composed = (composed * weights).sum().backward();
                 for t in [&x, &w] {
-                    crate::model::assert_close(
+                    crate::ops::assert_close(
                         t.grad(&g_ours).unwrap(),
                         t.grad(&g_composed).unwrap(),
                         1e-5,
@@ -330,12 +156,12 @@ mod tests {
         let w = Tensor::<2>::random([1, 4], Distribution::Normal(0.0, 1.0), &device).require_grad();
         let shared = relu_message_sum(x.clone(), w.clone(), &edges, true);
         let repeated = relu_message_sum(x.clone(), w.clone().expand([4, 4]), &edges, true);
-        crate::model::assert_close(shared.clone(), repeated.clone(), 1e-6);
+        crate::ops::assert_close(shared.clone(), repeated.clone(), 1e-6);
         let weights = Tensor::<2>::random([3, 4], Distribution::Normal(0.0, 1.0), &device);
         let g_shared = (shared * weights.clone()).sum().backward();
         let g_repeated = (repeated * weights).sum().backward();
         for t in [&x, &w] {
-            crate::model::assert_close(
+            crate::ops::assert_close(
                 t.grad(&g_shared).unwrap(),
                 t.grad(&g_repeated).unwrap(),
                 1e-5,

@@ -1,5 +1,5 @@
-//! Host access to the CPU backends' f32 buffers, for the ops in [`super::fused_norm`] and [`super::fused_pool`]
-//! that run as one pass over memory where Burn's tensor ops take several.
+//! Host access to the CPU backends' f32 buffers, for the ops of [`super`] that run as one pass over memory where
+//! Burn's tensor ops take several.
 
 // Burn 0.22 marks ndarray deprecated in favour of flex; the user asked for ndarray, so both get the ops.
 #![allow(deprecated)]
