@@ -160,7 +160,9 @@ impl Decomposer {
         self.decompose_timed(cloud).map(|(d, _)| d)
     }
 
-    /// [`decompose`](Self::decompose), with the seconds each stage took.
+    /// [`decompose`](Self::decompose), with the seconds each stage took. The stages are the method's, in the
+    /// paper's order: the cloud checked, thinned and normalised; grouped; encoded by the tokenizer into φ; pooled
+    /// into ψ per part; read by message passing; decoded into names and a tree.
     pub fn decompose_timed(&self, cloud: &PartCloud) -> Result<(Decomposition, StageTimes)> {
         let mut times = StageTimes::default();
         let mut clock = std::time::Instant::now();
@@ -168,52 +170,32 @@ impl Decomposer {
             *slot = clock.elapsed().as_secs_f64();
             clock = std::time::Instant::now();
         };
-        let input = Path::new("<PartCloud>");
-        let invalid = |problem: String| Error::Invalid {
-            path: input.to_path_buf(),
-            problem,
-        };
-        if cloud.points.len() != cloud.labels.len() {
-            return Err(invalid(format!(
-                "{} points but {} labels",
-                cloud.points.len(),
-                cloud.labels.len()
-            )));
-        }
-        if let Some(i) = cloud
-            .points
-            .iter()
-            .position(|p| p.iter().any(|v| !v.is_finite()))
-        {
-            return Err(invalid(format!(
-                "point {i} is not finite: {:?}",
-                cloud.points[i]
-            )));
-        }
+        let input = self.prepare(cloud)?;
+        lap(&mut times.prepare);
+        let grouped = self.group(&input);
+        lap(&mut times.grouping);
+        let phi = self.encode(&grouped);
+        lap(&mut times.encode);
+        let psi = self.pool(&input, &grouped, phi);
+        lap(&mut times.pooling);
+        let prediction = self.message_passing(&input, &psi)?;
+        lap(&mut times.message_passing);
+        let decomposition = self.decode(cloud, &input, &prediction);
+        lap(&mut times.decode);
+        Ok((decomposition, times))
+    }
+
+    /// Checks `cloud`, renumbers its labels 0..n in increasing order, thins it to the model's point count as its
+    /// training clouds were (every part keeps its floor of points), and normalises it.
+    pub fn prepare(&self, cloud: &PartCloud) -> Result<PreparedCloud> {
         let grouping = &self.config.tokenizer.model.grouping;
-        let needed = grouping.num_groups.max(grouping.group_size);
-        if cloud.points.len() < needed {
-            return Err(invalid(format!(
-                "{} points; the tokenizer needs at least {needed}",
-                cloud.points.len()
-            )));
-        }
-        let mut part_labels = cloud.labels.clone();
-        part_labels.sort_unstable();
-        part_labels.dedup();
+        let part_labels = validate(cloud, grouping.num_groups.max(grouping.group_size))?;
         let num_parts = part_labels.len();
-        if num_parts < 2 {
-            return Err(invalid(format!(
-                "{num_parts} part label(s); the part graph needs at least 2 parts"
-            )));
-        }
         let dense: Vec<u32> = cloud
             .labels
             .iter()
             .map(|l| part_labels.partition_point(|p| p < l) as u32)
             .collect();
-
-        // Thin to the model's point count as its training clouds were: every part keeps its floor of points.
         let capture = &self.config.parts_data.capture;
         let num_points = capture.num_points;
         let (points, labels) = if cloud.points.len() > num_points && num_points >= num_parts {
@@ -237,35 +219,54 @@ impl Decomposer {
         let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(f64::from)).collect();
         let (points, _, _) = normalize_cloud(&wide)
             .ok_or_else(|| invalid("the cloud has no extent: all points coincide".into()))?;
+        Ok(PreparedCloud {
+            points,
+            labels,
+            part_labels,
+        })
+    }
 
-        lap(&mut times.prepare);
+    /// Point-BERT's grouping: FPS centres, their kNN groups and the centres' neighbour graph.
+    pub fn group(&self, input: &PreparedCloud) -> GroupedCloud {
         let model = &self.config.tokenizer.model;
-        let grouped = GroupedCloud::new(
-            points.clone(),
-            labels.clone(),
+        GroupedCloud::new(
+            input.points.clone(),
+            input.labels.clone(),
             &model.grouping,
             model.dgcnn_k,
             self.config.tokenizer.seed,
-        );
-        lap(&mut times.grouping);
+        )
+    }
+
+    /// The frozen tokenizer's encoder: φ, [G, token_dim].
+    pub fn encode(&self, grouped: &GroupedCloud) -> Tensor<2> {
         let (phi, _) = self.tokenizer.encode_with(
-            &grouped_tensors(std::slice::from_ref(&grouped), &self.device),
+            &grouped_tensors(std::slice::from_ref(grouped), &self.device),
             Some(&self.logits_rows),
         );
         let _ = self.device.flush();
-        lap(&mut times.encode);
         let [_, g, token_dim] = phi.dims();
+        phi.reshape([g, token_dim])
+    }
+
+    /// Chamfer-softmax pooling of φ into ψ, one row of `token_dim` per part, flat.
+    pub fn pool(&self, input: &PreparedCloud, grouped: &GroupedCloud, phi: Tensor<2>) -> Vec<f32> {
         let (_, psi) = self.pooling.forward_host(
-            &points,
-            &labels,
+            &input.points,
+            &input.labels,
             &grouped.grouping,
-            num_parts,
-            phi.reshape([g, token_dim]),
+            input.num_parts(),
+            phi,
         );
-        let psi = host(psi);
-        lap(&mut times.pooling);
+        host(psi)
+    }
+
+    /// The message-passing network on the complete candidate graph of the parts, fed ψ and the cloud's
+    /// features: each part's language embedding and each ordered pair's joint vector.
+    pub fn message_passing(&self, input: &PreparedCloud, psi: &[f32]) -> Result<Prediction> {
+        let (points, labels, num_parts) = (&input.points, &input.labels, input.num_parts());
         let wanted = Features::of(&self.config.gnn.model).map_err(invalid)?;
-        let (features, pair_features) = cloud_features(&points, &labels, num_parts, &psi, wanted);
+        let (features, pair_features) = cloud_features(points, labels, num_parts, psi, wanted);
         let dim = features.len() / num_parts;
         let pairs = candidate_pairs(num_parts);
         let edges = pairs.len();
@@ -285,17 +286,29 @@ impl Decomposer {
             Tensor::from_data(TensorData::new(edge_index, [2, edges]), &self.device),
             pair_tensor,
         );
-        let lang: Vec<f32> = host(out.lang);
         let chi = out.chi;
-        let confidence: Vec<f32> = host(sigmoid(chi.clone().narrow(1, CONF, 1)));
-        let type_probs: Vec<f32> = host(softmax(chi.clone().narrow(1, TYPE.start, 2), 1));
-        let states: Vec<f32> = host(chi.narrow(1, STATE.start, 2));
-        lap(&mut times.message_passing);
+        Ok(Prediction {
+            lang: host(out.lang),
+            confidence: host(sigmoid(chi.clone().narrow(1, CONF, 1))),
+            type_probs: host(softmax(chi.clone().narrow(1, TYPE.start, 2), 1)),
+            states: host(chi.narrow(1, STATE.start, 2)),
+            pairs,
+        })
+    }
 
+    /// Names each part by the name table's entry nearest its embedding, and decodes the joints as the maximum
+    /// spanning arborescence of the confidences, each with its most probable type and that type's state.
+    pub fn decode(
+        &self,
+        cloud: &PartCloud,
+        input: &PreparedCloud,
+        prediction: &Prediction,
+    ) -> Decomposition {
+        let (part_labels, num_parts) = (&input.part_labels, input.num_parts());
         let lang_dim = self.names.dim();
         let parts = (0..num_parts)
             .map(|k| {
-                let embedding = lang[k * lang_dim..(k + 1) * lang_dim].to_vec();
+                let embedding = prediction.lang[k * lang_dim..(k + 1) * lang_dim].to_vec();
                 let (name, name_similarity) = self.names.nearest(&embedding);
                 Part {
                     label: part_labels[k],
@@ -305,7 +318,7 @@ impl Decomposer {
                 }
             })
             .collect();
-        let parents = decode_parents(num_parts, &pairs, &confidence);
+        let parents = decode_parents(num_parts, &prediction.pairs, &prediction.confidence);
         let mut joints = Vec::new();
         let mut root = None;
         for (child, parent) in parents.iter().enumerate() {
@@ -314,39 +327,115 @@ impl Decomposer {
                 continue;
             };
             let e = crate::graph::pair_index(num_parts, parent, child);
-            let [p, r] = [type_probs[2 * e], type_probs[2 * e + 1]];
-            let (joint_type, type_probability) = if r > p {
-                (JointType::Revolute, r)
-            } else {
-                (JointType::Prismatic, p)
-            };
-            let state = states[2 * e + joint_type as usize];
-            let (parent_label, child_label) = (part_labels[parent], part_labels[child]);
-            let value = cloud
-                .ranges
-                .iter()
-                .find(|(a, b, _)| *a == parent_label && *b == child_label)
-                .map(|(_, _, [lower, upper])| lower + state * (upper - lower));
-            joints.push(Joint {
-                parent: parent_label,
-                child: child_label,
-                confidence: confidence[e],
-                joint_type,
-                type_probability,
-                state,
-                value,
-            });
+            joints.push(prediction.joint(e, part_labels[parent], part_labels[child], cloud));
         }
-        lap(&mut times.decode);
-        Ok((
-            Decomposition {
-                parts,
-                joints,
-                root,
-            },
-            times,
-        ))
+        Decomposition {
+            parts,
+            joints,
+            root,
+        }
     }
+}
+
+/// A cloud ready for the tokenizer: thinned, normalised, labels renumbered 0..n.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PreparedCloud {
+    pub points: Vec<[f32; 3]>,
+    /// Dense labels: index into `part_labels`.
+    pub labels: Vec<u32>,
+    /// The input's labels, in increasing order.
+    pub part_labels: Vec<u32>,
+}
+
+impl PreparedCloud {
+    pub fn num_parts(&self) -> usize {
+        self.part_labels.len()
+    }
+}
+
+/// What message passing predicts, on the host: per part a language embedding, per ordered pair of
+/// `pairs` a confidence, two type probabilities (prismatic, revolute) and two states.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// [num_parts · lang_dim].
+    pub lang: Vec<f32>,
+    pub confidence: Vec<f32>,
+    pub type_probs: Vec<f32>,
+    pub states: Vec<f32>,
+    pub pairs: Vec<[u32; 2]>,
+}
+
+impl Prediction {
+    /// Pair `e`, from `parent` to `child` (input labels), as a joint: its more probable type, that type's state,
+    /// and the state as a value where `cloud` gives the joint's range.
+    fn joint(&self, e: usize, parent: u32, child: u32, cloud: &PartCloud) -> Joint {
+        let [p, r] = [self.type_probs[2 * e], self.type_probs[2 * e + 1]];
+        let (joint_type, type_probability) = if r > p {
+            (JointType::Revolute, r)
+        } else {
+            (JointType::Prismatic, p)
+        };
+        let state = self.states[2 * e + joint_type as usize];
+        let value = cloud
+            .ranges
+            .iter()
+            .find(|(a, b, _)| *a == parent && *b == child)
+            .map(|(_, _, [lower, upper])| lower + state * (upper - lower));
+        Joint {
+            parent,
+            child,
+            confidence: self.confidence[e],
+            joint_type,
+            type_probability,
+            state,
+            value,
+        }
+    }
+}
+
+fn invalid(problem: String) -> Error {
+    Error::Invalid {
+        path: Path::new("<PartCloud>").to_path_buf(),
+        problem,
+    }
+}
+
+/// The distinct labels of `cloud` in increasing order, once its points and labels are checked: as many of each,
+/// every point finite, at least `needed` points and at least two parts.
+fn validate(cloud: &PartCloud, needed: usize) -> Result<Vec<u32>> {
+    if cloud.points.len() != cloud.labels.len() {
+        return Err(invalid(format!(
+            "{} points but {} labels",
+            cloud.points.len(),
+            cloud.labels.len()
+        )));
+    }
+    if let Some(i) = cloud
+        .points
+        .iter()
+        .position(|p| p.iter().any(|v| !v.is_finite()))
+    {
+        return Err(invalid(format!(
+            "point {i} is not finite: {:?}",
+            cloud.points[i]
+        )));
+    }
+    if cloud.points.len() < needed {
+        return Err(invalid(format!(
+            "{} points; the tokenizer needs at least {needed}",
+            cloud.points.len()
+        )));
+    }
+    let mut part_labels = cloud.labels.clone();
+    part_labels.sort_unstable();
+    part_labels.dedup();
+    let num_parts = part_labels.len();
+    if num_parts < 2 {
+        return Err(invalid(format!(
+            "{num_parts} part label(s); the part graph needs at least 2 parts"
+        )));
+    }
+    Ok(part_labels)
 }
 
 /// Seconds per stage of one [`Decomposer::decompose_timed`] call.
