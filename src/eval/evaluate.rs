@@ -5,8 +5,8 @@ use std::sync::Arc;
 
 use burn::prelude::*;
 
+use super::prepared::{gnn_for_iterations, prepare};
 use super::report::ReportRow;
-use super::table3::gnn_for_iterations;
 use crate::asset::{load_geometry, load_object, object_dirs};
 use crate::cloud::SurfaceModel;
 use crate::error::Error;
@@ -15,8 +15,7 @@ use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
 use crate::train::gnn::{PartDataset, evaluate_gnn};
 use crate::train::run::{
-    RunConfig, TrainedRun, ensure_data, ensure_gnn_in, ensure_part_embeddings, ensure_tokenizer,
-    features_of, save_run_config,
+    RunConfig, TrainedRun, ensure_gnn_in, ensure_part_embeddings, features_of,
 };
 
 /// An object of a data folder that could not be evaluated, and why.
@@ -139,18 +138,6 @@ pub fn evaluate_data(
         });
     }
     Ok(DataEvaluation { rows, skipped })
-}
-
-/// Everything of a run up to its cached ψ: data, tokenizer, embeddings.
-pub(crate) fn prepare(
-    config: &RunConfig,
-    device: &Device,
-) -> crate::Result<crate::train::run::PartData> {
-    save_run_config(config)?;
-    ensure_data(&config.tokenizer_data, &config.generate)?;
-    let (tokenizer, _) = ensure_tokenizer(config, device, false)?;
-    ensure_data(&config.parts_data, &config.generate)?;
-    ensure_part_embeddings(config, &tokenizer, device)
 }
 
 /// The paper's Table 1: the GNN with T = each of `iterations`, all on the run's one tokenizer and cached ψ. A

@@ -6,5 +6,6 @@ pub mod asdf;
 pub mod batch_metrics;
 pub mod evaluate;
 pub mod metrics;
+pub mod prepared;
 pub mod report;
 pub mod table3;

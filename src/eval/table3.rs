@@ -7,15 +7,15 @@
 //! `pose_rng` as the GNN's test samples, so that A-SDF fits the very state whose cloud our model saw.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
 use burn::prelude::*;
 
 use super::asdf::{AsdfEvalConfig, AsdfReport, evaluate_asdf};
-use super::evaluate::prepare;
 use super::metrics::DecompositionMetrics;
+use super::prepared::{gnn_for_iterations, prepare};
 use crate::asset::{ArticulatedObject, JointKind};
 use crate::atomic::{load_module_checked, write_atomic};
 use crate::cloud::SurfaceModel;
@@ -24,11 +24,9 @@ use crate::error::Error;
 use crate::graph::{GraphDataset, NameTable};
 use crate::model::asdf::Asdf;
 use crate::train::asdf::{ASDF_FILE, AsdfDataset, AsdfTrainingConfig, train_asdf};
-use crate::train::gnn::{
-    GNN_FILE, GnnTrainingConfig, PartDataset, PartSample, evaluate_gnn, load_gnn,
-};
+use crate::train::gnn::{GNN_FILE, PartDataset, PartSample, evaluate_gnn, load_gnn};
 use crate::train::run::{
-    RunConfig, ensure_data, ensure_gnn, ensure_gnn_in, ensure_tokenizer, features_of,
+    PartData, RunConfig, ensure_data, ensure_gnn, ensure_gnn_in, ensure_tokenizer, features_of,
     save_run_config,
 };
 
@@ -152,28 +150,6 @@ fn object_ids(data: &GraphDataset) -> BTreeSet<String> {
     data.samples.iter().map(|s| s.object_id.clone()).collect()
 }
 
-/// The GNN of T = `t` and its folder: the run's own when it was trained with exactly that config, else
-/// `<run>/ablation/iterations/T<t>/`.
-pub fn gnn_for_iterations(config: &RunConfig, t: usize) -> (GnnTrainingConfig, PathBuf) {
-    let gnn = config
-        .gnn
-        .clone()
-        .with_model(config.gnn.model.clone().with_iterations(t));
-    let own = config.run_dir().join("gnn");
-    let same = std::fs::read_to_string(own.join("config.json"))
-        .is_ok_and(|saved| saved == gnn.to_string());
-    let dir = if same && own.join(GNN_FILE).exists() {
-        own
-    } else {
-        config
-            .run_dir()
-            .join("ablation")
-            .join("iterations")
-            .join(format!("T{t}"))
-    };
-    (gnn, dir)
-}
-
 /// Mean end-to-end decomposition time of `items`' clouds, after one untimed warm-up.
 fn seconds_per_object(decomposer: &Decomposer, items: &[PartSample]) -> crate::Result<f64> {
     let clouds: Vec<PartCloud> = items
@@ -288,6 +264,63 @@ fn measure_group(
     let parts = prepare(config, device)?;
     // The run's own GNN first: the decomposer loads it with the rest of the run.
     ensure_gnn(config, &parts, device, false)?;
+    let (train_models, test_models) = group_models(config, group, &parts)?;
+    let compared_models: Vec<SurfaceModel> = match table3.compared_objects {
+        0 => test_models.clone(),
+        n => test_models.iter().take(n).cloned().collect(),
+    };
+    let poses = table3.asdf_eval.poses;
+    if poses > config.parts_data.poses_per_instance {
+        return Err(Error::Invalid {
+            path: config.run_dir().join("config.json"),
+            problem: format!(
+                "A-SDF is asked for {poses} poses per object, the test split has {}",
+                config.parts_data.poses_per_instance
+            ),
+        });
+    }
+    let (group_items, compared_items) =
+        group_items(config, &parts, &test_models, &compared_models, poses)?;
+    let (ours_all, mut compared) = measure_ours(
+        config,
+        group,
+        table3,
+        &parts,
+        &group_items,
+        &compared_items,
+        device,
+    )?;
+    let (asdf, fitted, asdf_seconds_per_pose) = measure_asdf(
+        config,
+        group,
+        table3,
+        &train_models,
+        &compared_models,
+        device,
+    )?;
+    compared.push(asdf);
+    Ok(Table3Row {
+        group: group.group.into(),
+        category: group.category.into(),
+        signature: group.signature,
+        train_objects: train_models.len(),
+        test_objects: test_models.len(),
+        test_poses: group_items.len(),
+        ours_all,
+        compared_objects: compared_models.len(),
+        compared_poses: fitted,
+        compared,
+        asdf_seconds_per_pose,
+    })
+}
+
+/// The run's objects of `group`'s category and signature, in its training split and in its test split; an error
+/// unless both hold some.
+fn group_models(
+    config: &RunConfig,
+    group: &Table3Group,
+    parts: &PartData,
+) -> crate::Result<(Vec<SurfaceModel>, Vec<SurfaceModel>)> {
     let (train_ids, test_ids) = (
         object_ids(&parts.splits.train),
         object_ids(&parts.splits.test),
@@ -303,10 +336,9 @@ fn measure_group(
             test_models.push(model);
         }
     }
-    let run_config = config.run_dir().join("config.json");
     if train_models.is_empty() || test_models.is_empty() {
         return Err(Error::Invalid {
-            path: run_config,
+            path: config.run_dir().join("config.json"),
             problem: format!(
                 "{} training and {} test objects of {} with signature {:?}: need some of each",
                 train_models.len(),
@@ -316,24 +348,19 @@ fn measure_group(
             ),
         });
     }
-    let compared_models: Vec<SurfaceModel> = match table3.compared_objects {
-        0 => test_models.clone(),
-        n => test_models.iter().take(n).cloned().collect(),
-    };
+    Ok((train_models, test_models))
+}
+
+/// The test samples of the group's objects, and of those the compared objects' first `poses` poses.
+fn group_items(
+    config: &RunConfig,
+    parts: &PartData,
+    test_models: &[SurfaceModel],
+    compared_models: &[SurfaceModel],
+    poses: usize,
+) -> crate::Result<(Vec<PartSample>, Vec<PartSample>)> {
     let compared_ids: BTreeSet<&str> = compared_models.iter().map(|m| m.object.id()).collect();
     let group_ids: BTreeSet<&str> = test_models.iter().map(|m| m.object.id()).collect();
-    let poses = table3.asdf_eval.poses;
-    if poses > config.parts_data.poses_per_instance {
-        return Err(Error::Invalid {
-            path: run_config,
-            problem: format!(
-                "A-SDF is asked for {poses} poses per object, the test split has {}",
-                config.parts_data.poses_per_instance
-            ),
-        });
-    }
-
-    let table = Arc::new(NameTable::load(Path::new(&config.parts_data.name_table))?);
     let test = PartDataset::new(
         &parts.splits.test,
         &parts.test,
@@ -349,11 +376,26 @@ fn measure_group(
         .filter(|i| compared_ids.contains(i.sample.object_id.as_str()) && i.sample.pose < poses)
         .cloned()
         .collect();
+    Ok((group_items, compared_items))
+}
+
+/// Ours at each T of `table3`: the metrics on every test pose of the group, and the errors and end-to-end time
+/// on the compared poses.
+fn measure_ours(
+    config: &RunConfig,
+    group: &Table3Group,
+    table3: &Table3Config,
+    parts: &PartData,
+    group_items: &[PartSample],
+    compared_items: &[PartSample],
+    device: &Device,
+) -> crate::Result<(Vec<OursOnGroup>, Vec<MethodResult>)> {
+    let table = Arc::new(NameTable::load(Path::new(&config.parts_data.name_table))?);
     let (mut ours_all, mut compared) = (Vec::new(), Vec::new());
     for &t in &table3.iterations {
         let (gnn, dir) = gnn_for_iterations(config, t);
         println!("{} T = {t}: {}", group.category, dir.display());
-        ensure_gnn_in(config, &gnn, &dir, &parts, device, false)?;
+        ensure_gnn_in(config, &gnn, &dir, parts, device, false)?;
         let model = load_gnn(&dir.join(GNN_FILE), &gnn, device)?;
         let on = |items: &[PartSample]| {
             evaluate_gnn(
@@ -367,9 +409,9 @@ fn measure_group(
         };
         ours_all.push(OursOnGroup {
             iterations: t,
-            metrics: on(&group_items),
+            metrics: on(group_items),
         });
-        let m = on(&compared_items);
+        let m = on(compared_items);
         let decomposer =
             Decomposer::load(config.run_dir(), device)?.with_gnn(&gnn, model.mpnn.clone());
         compared.push(MethodResult {
@@ -377,10 +419,22 @@ fn measure_group(
             iterations: Some(t),
             rev_err_deg: finite(m.rev_err_deg),
             pris_err_cm: finite(m.pris_err_cm),
-            ms_per_object: seconds_per_object(&decomposer, &compared_items)? * 1e3,
+            ms_per_object: seconds_per_object(&decomposer, compared_items)? * 1e3,
         });
     }
+    Ok((ours_all, compared))
+}
 
+/// A-SDF trained on the group's training objects (at least `asdf_min_steps` steps) and fitted to the compared
+/// objects' poses: its result, how many poses it fitted, and its seconds per pose.
+fn measure_asdf(
+    config: &RunConfig,
+    group: &Table3Group,
+    table3: &Table3Config,
+    train_models: &[SurfaceModel],
+    compared_models: &[SurfaceModel],
+    device: &Device,
+) -> crate::Result<(MethodResult, usize, f64)> {
     println!(
         "{}: A-SDF on {} training objects",
         group.category,
@@ -396,7 +450,7 @@ fn measure_group(
         .max(table3.asdf_min_steps.div_ceil(steps_per_epoch));
     let asdf = ensure_asdf(
         &asdf_dir,
-        &train_models,
+        train_models,
         &table3.asdf.clone().with_num_epochs(epochs),
         config.parts_data.seed,
         device,
@@ -414,30 +468,18 @@ fn measure_group(
     } = fit_asdf(
         &asdf_dir,
         &asdf,
-        &compared_models,
+        compared_models,
         &eval,
         &device.clone().autodiff(),
     )?;
-    compared.push(MethodResult {
+    let result = MethodResult {
         method: "A-SDF".into(),
         iterations: None,
         rev_err_deg,
         pris_err_cm,
         ms_per_object: seconds_per_pose * 1e3,
-    });
-    Ok(Table3Row {
-        group: group.group.into(),
-        category: group.category.into(),
-        signature: group.signature,
-        train_objects: train_models.len(),
-        test_objects: test_models.len(),
-        test_poses: group_items.len(),
-        ours_all,
-        compared_objects: compared_models.len(),
-        compared_poses: fitted,
-        compared,
-        asdf_seconds_per_pose: seconds_per_pose,
-    })
+    };
+    Ok((result, fitted, seconds_per_pose))
 }
 
 /// The config of one Table 3 category: `base` trained on that category alone in `checkpoints/<category>`, with
