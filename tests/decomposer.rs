@@ -13,7 +13,7 @@ use artigraph::graph::pose_rng;
 use artigraph::train::run::{
     RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
 };
-use artigraph::{Decomposer, PartCloud};
+use artigraph::{Decomposer, Decomposition, PartCloud};
 
 fn tiny_config(dir: &Path) -> RunConfig {
     let mut c = RunConfig::new();
@@ -110,7 +110,21 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
             .iter()
             .all(|p| !p.name.is_empty() && p.embedding.len() == 384)
     );
-    // A spanning tree: every part but the root has exactly one parent.
+    assert_spanning_tree(&result, &labels);
+    assert_renaming_renames_only(&decomposer, dir.path(), &result);
+    assert_bad_clouds_are_refused(&decomposer, &cloud);
+
+    // A run whose config no longer matches its checkpoint is refused, naming the file.
+    let mut changed = config.clone();
+    changed.gnn.model.hidden = 24;
+    save_run_config(&changed).unwrap();
+    let err = Decomposer::load(&run, &d).unwrap_err().to_string();
+    assert!(err.contains("gnn.bpk"), "{err}");
+}
+
+/// Every part but the root has exactly one parent, every figure is in its range, and only the joint whose range
+/// was declared (the first two labels) has a value.
+fn assert_spanning_tree(result: &Decomposition, labels: &[u32]) {
     assert_eq!(result.joints.len(), labels.len() - 1);
     let root = result.root.unwrap();
     assert!(result.joints.iter().all(|j| j.child != root));
@@ -123,9 +137,11 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
             assert!((v - 0.5 * j.state).abs() < 1e-6);
         }
     }
+}
 
-    // Renaming the labels renames the answer and changes nothing else.
-    let renamed = object_cloud(dir.path(), |l| 1000 - 10 * (l + 1));
+/// Renaming the labels renames the answer and changes nothing else.
+fn assert_renaming_renames_only(decomposer: &Decomposer, dir: &Path, result: &Decomposition) {
+    let renamed = object_cloud(dir, |l| 1000 - 10 * (l + 1));
     let other = decomposer.decompose(&renamed).unwrap();
     let map = |l: u32| 1000 - l;
     for part in &result.parts {
@@ -148,8 +164,10 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
         assert_eq!(twin.joint_type, joint.joint_type);
         assert!((twin.state - joint.state).abs() < 1e-3);
     }
+}
 
-    // Bad input is an error that says what is wrong.
+/// Bad input is an error that says what is wrong.
+fn assert_bad_clouds_are_refused(decomposer: &Decomposer, cloud: &PartCloud) {
     let single = PartCloud {
         points: cloud.points.clone(),
         labels: vec![4; cloud.points.len()],
@@ -182,11 +200,4 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
             .to_string()
             .contains("at least")
     );
-
-    // A run whose config no longer matches its checkpoint is refused, naming the file.
-    let mut changed = config.clone();
-    changed.gnn.model.hidden = 24;
-    save_run_config(&changed).unwrap();
-    let err = Decomposer::load(&run, &d).unwrap_err().to_string();
-    assert!(err.contains("gnn.bpk"), "{err}");
 }

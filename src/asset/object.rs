@@ -121,131 +121,10 @@ impl ArticulatedObject {
         joints: Vec<Joint>,
     ) -> Result<Self> {
         let source = source.into();
-        let path = || source.clone();
-        let mut index = HashMap::new();
-        for (i, link) in links.iter().enumerate() {
-            if index.insert(link.name.as_str(), i).is_some() {
-                return Err(Error::DuplicateLink {
-                    path: path(),
-                    link: link.name.clone(),
-                });
-            }
-            for mesh in &link.meshes {
-                if !isometry_is_finite(&mesh.origin) || !mesh.scale.iter().all(|v| v.is_finite()) {
-                    return Err(Error::NonFinite {
-                        path: path(),
-                        item: format!("link `{}` visual origin", link.name),
-                    });
-                }
-            }
-        }
-        let mut joint_names = HashMap::new();
-        let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
-        let mut joint_links = Vec::with_capacity(joints.len());
-        for (j, joint) in joints.iter().enumerate() {
-            if joint_names.insert(joint.name.clone(), j).is_some() {
-                return Err(Error::DuplicateJoint {
-                    path: path(),
-                    joint: joint.name.clone(),
-                });
-            }
-            let lookup = |name: &str| {
-                index.get(name).copied().ok_or_else(|| Error::UnknownLink {
-                    path: path(),
-                    joint: joint.name.clone(),
-                    link: name.to_string(),
-                })
-            };
-            let (p, c) = (lookup(&joint.parent)?, lookup(&joint.child)?);
-            if !isometry_is_finite(&joint.origin) {
-                return Err(Error::NonFinite {
-                    path: path(),
-                    item: format!("joint `{}` origin", joint.name),
-                });
-            }
-            if !joint.axis.iter().all(|v| v.is_finite()) {
-                return Err(Error::NonFinite {
-                    path: path(),
-                    item: format!("joint `{}` axis", joint.name),
-                });
-            }
-            if let Some(l) = joint.limits {
-                if l.lower.is_nan() || l.upper.is_nan() {
-                    return Err(Error::NonFinite {
-                        path: path(),
-                        item: format!("joint `{}` limits", joint.name),
-                    });
-                }
-                if l.lower > l.upper {
-                    return Err(Error::InvertedLimits {
-                        path: path(),
-                        joint: joint.name.clone(),
-                        lower: l.lower,
-                        upper: l.upper,
-                    });
-                }
-            }
-            if let Some(first) = parent_joint[c] {
-                return Err(Error::TwoParents {
-                    path: path(),
-                    link: joint.child.clone(),
-                    first: joints[first].name.clone(),
-                    second: joint.name.clone(),
-                });
-            }
-            parent_joint[c] = Some(j);
-            joint_links.push((p, c));
-        }
-        let roots: Vec<usize> = (0..links.len())
-            .filter(|&i| parent_joint[i].is_none())
-            .collect();
-        let root = match roots.as_slice() {
-            [] if links.is_empty() => {
-                return Err(Error::Invalid {
-                    path: path(),
-                    problem: "the object has no links".into(),
-                });
-            }
-            [] => {
-                // Every link has a parent: some joint closes a cycle.
-                let j = parent_joint[0].unwrap_or(0);
-                return Err(Error::Cycle {
-                    path: path(),
-                    joint: joints[j].name.clone(),
-                    link: links[0].name.clone(),
-                });
-            }
-            [r] => *r,
-            many => {
-                return Err(Error::SeveralRoots {
-                    path: path(),
-                    roots: many.iter().map(|&i| links[i].name.clone()).collect(),
-                });
-            }
-        };
-        // Breadth-first from the root; links never reached sit on a cycle detached from the root.
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
-        for &(p, c) in &joint_links {
-            children[p].push(c);
-        }
-        let mut order = vec![root];
-        let mut head = 0;
-        while head < order.len() {
-            let l = order[head];
-            order.extend(children[l].iter().copied());
-            head += 1;
-        }
-        if order.len() < links.len() {
-            let mut reached = vec![false; links.len()];
-            order.iter().for_each(|&l| reached[l] = true);
-            let stray = (0..links.len()).find(|&l| !reached[l]).unwrap_or(0);
-            let j = parent_joint[stray].unwrap_or(0);
-            return Err(Error::Cycle {
-                path: path(),
-                joint: joints[j].name.clone(),
-                link: links[stray].name.clone(),
-            });
-        }
+        let index = index_links(&links, &source)?;
+        let (parent_joint, joint_links) = wire_joints(&joints, &index, links.len(), &source)?;
+        let root = find_root(&links, &joints, &parent_joint, &source)?;
+        let order = breadth_first(root, &links, &joints, &parent_joint, &joint_links, &source)?;
         Ok(Self {
             id: id.into(),
             category: category.into(),
@@ -296,6 +175,167 @@ impl ArticulatedObject {
     pub fn joint_count(&self, kind: JointKind) -> usize {
         self.joints.iter().filter(|j| j.kind == kind).count()
     }
+}
+
+/// Each link's index by name, once every name is checked unique and every visual origin finite.
+fn index_links<'a>(links: &'a [Link], path: &Path) -> Result<HashMap<&'a str, usize>> {
+    let path = || path.to_path_buf();
+    let mut index = HashMap::new();
+    for (i, link) in links.iter().enumerate() {
+        if index.insert(link.name.as_str(), i).is_some() {
+            return Err(Error::DuplicateLink {
+                path: path(),
+                link: link.name.clone(),
+            });
+        }
+        for mesh in &link.meshes {
+            if !isometry_is_finite(&mesh.origin) || !mesh.scale.iter().all(|v| v.is_finite()) {
+                return Err(Error::NonFinite {
+                    path: path(),
+                    item: format!("link `{}` visual origin", link.name),
+                });
+            }
+        }
+    }
+    Ok(index)
+}
+
+/// Each link's parent joint and each joint's (parent, child) links, once every joint is checked: a unique name,
+/// known links, finite numbers, ordered limits, and no link with two parents.
+#[allow(clippy::type_complexity)]
+fn wire_joints(
+    joints: &[Joint],
+    index: &HashMap<&str, usize>,
+    num_links: usize,
+    path: &Path,
+) -> Result<(Vec<Option<usize>>, Vec<(usize, usize)>)> {
+    let path = || path.to_path_buf();
+    let mut joint_names = HashMap::new();
+    let mut parent_joint: Vec<Option<usize>> = vec![None; num_links];
+    let mut joint_links = Vec::with_capacity(joints.len());
+    for (j, joint) in joints.iter().enumerate() {
+        if joint_names.insert(joint.name.clone(), j).is_some() {
+            return Err(Error::DuplicateJoint {
+                path: path(),
+                joint: joint.name.clone(),
+            });
+        }
+        let lookup = |name: &str| {
+            index.get(name).copied().ok_or_else(|| Error::UnknownLink {
+                path: path(),
+                joint: joint.name.clone(),
+                link: name.to_string(),
+            })
+        };
+        let (p, c) = (lookup(&joint.parent)?, lookup(&joint.child)?);
+        check_joint_numbers(joint, &path())?;
+        if let Some(first) = parent_joint[c] {
+            return Err(Error::TwoParents {
+                path: path(),
+                link: joint.child.clone(),
+                first: joints[first].name.clone(),
+                second: joint.name.clone(),
+            });
+        }
+        parent_joint[c] = Some(j);
+        joint_links.push((p, c));
+    }
+    Ok((parent_joint, joint_links))
+}
+
+/// A joint's origin, axis and limits are finite, and its lower limit is not above its upper.
+fn check_joint_numbers(joint: &Joint, path: &Path) -> Result<()> {
+    let non_finite = |what: &str| Error::NonFinite {
+        path: path.to_path_buf(),
+        item: format!("joint `{}` {what}", joint.name),
+    };
+    if !isometry_is_finite(&joint.origin) {
+        return Err(non_finite("origin"));
+    }
+    if !joint.axis.iter().all(|v| v.is_finite()) {
+        return Err(non_finite("axis"));
+    }
+    if let Some(l) = joint.limits {
+        if l.lower.is_nan() || l.upper.is_nan() {
+            return Err(non_finite("limits"));
+        }
+        if l.lower > l.upper {
+            return Err(Error::InvertedLimits {
+                path: path.to_path_buf(),
+                joint: joint.name.clone(),
+                lower: l.lower,
+                upper: l.upper,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The one link without a parent joint.
+fn find_root(
+    links: &[Link],
+    joints: &[Joint],
+    parent_joint: &[Option<usize>],
+    path: &Path,
+) -> Result<usize> {
+    let path = || path.to_path_buf();
+    let roots: Vec<usize> = (0..links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
+    match roots.as_slice() {
+        [] if links.is_empty() => Err(Error::Invalid {
+            path: path(),
+            problem: "the object has no links".into(),
+        }),
+        [] => {
+            // Every link has a parent: some joint closes a cycle.
+            let j = parent_joint[0].unwrap_or(0);
+            Err(Error::Cycle {
+                path: path(),
+                joint: joints[j].name.clone(),
+                link: links[0].name.clone(),
+            })
+        }
+        [r] => Ok(*r),
+        many => Err(Error::SeveralRoots {
+            path: path(),
+            roots: many.iter().map(|&i| links[i].name.clone()).collect(),
+        }),
+    }
+}
+
+/// The links breadth-first from the root; links never reached sit on a cycle detached from the root.
+fn breadth_first(
+    root: usize,
+    links: &[Link],
+    joints: &[Joint],
+    parent_joint: &[Option<usize>],
+    joint_links: &[(usize, usize)],
+    path: &Path,
+) -> Result<Vec<usize>> {
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
+    for &(p, c) in joint_links {
+        children[p].push(c);
+    }
+    let mut order = vec![root];
+    let mut head = 0;
+    while head < order.len() {
+        let l = order[head];
+        order.extend(children[l].iter().copied());
+        head += 1;
+    }
+    if order.len() < links.len() {
+        let mut reached = vec![false; links.len()];
+        order.iter().for_each(|&l| reached[l] = true);
+        let stray = (0..links.len()).find(|&l| !reached[l]).unwrap_or(0);
+        let j = parent_joint[stray].unwrap_or(0);
+        return Err(Error::Cycle {
+            path: path.to_path_buf(),
+            joint: joints[j].name.clone(),
+            link: links[stray].name.clone(),
+        });
+    }
+    Ok(order)
 }
 
 fn isometry_is_finite(iso: &Isometry3<f64>) -> bool {

@@ -2,17 +2,17 @@
 //! a run's success rate over randomised doors, and `rl experiment` runs both settings over 3 seeds and prints the
 //! table with the budget it used. Runs resume from their last checkpoint.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
-use artigraph::Decomposer;
-use artigraph::atomic::write_atomic;
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
-use artigraph::rl::door_cloud::ArtiEstimator;
 use artigraph::rl::door_cloud::write_door_dataset;
 use artigraph::rl::door_env::Setting;
-use artigraph::rl::run::{RlConfig, evaluate_with, experiment, plot_runs, table2_markdown, train};
+use artigraph::rl::run::{
+    RlConfig, estimator_for_run, evaluate_with, experiment, plot_runs, train, write_table2,
+};
+use burn::prelude::Device;
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
@@ -104,50 +104,14 @@ fn main() -> Result<()> {
                 episodes,
                 out,
             } => {
-                let config = RlConfig::new()
-                    .with_setting(setting)
-                    .with_seed(seed)
-                    .with_episodes(episodes);
-                let progress = train(&out, &config, &device, quiet)?;
-                let successes = progress.episodes.iter().filter(|e| e.success).count();
-                println!(
-                    "{} episodes, {} env steps, {} updates; {successes} training episodes opened the door; curve in {} and curve.png",
-                    progress.episodes.len(),
-                    progress.env_steps,
-                    progress.updates,
-                    out.join("curve.csv").display()
-                );
+                train_command(setting, seed, episodes, &out, &device, quiet)?;
             }
             Command::Eval {
                 run,
                 trials,
                 decomposer,
             } => {
-                let mut estimator = match &decomposer {
-                    Some(dir) => {
-                        let config = RlConfig::of_run(&run)?;
-                        let model = Decomposer::load(dir, &device)?;
-                        Some(ArtiEstimator::new(&config.env, model, dir, config.seed)?)
-                    }
-                    None => None,
-                };
-                let result = evaluate_with(&run, trials, &device, quiet, estimator.as_mut())?;
-                println!(
-                    "success rate {:.1}% ({} of {} randomised doors)",
-                    100.0 * result.rate(),
-                    result.successes,
-                    result.trials
-                );
-                if let Some(p) = result.perception {
-                    println!(
-                        "decomposer readings: {}; handle error {:.1}°, hinge error {:.1}°, tree accuracy {:.3}, {:.1} ms per reading",
-                        p.readings,
-                        p.handle_error_deg,
-                        p.hinge_error_deg,
-                        p.tree_accuracy,
-                        p.ms_per_reading
-                    );
-                }
+                eval_command(&run, trials, decomposer.as_deref(), &device, quiet)?;
             }
             Command::DoorData {
                 out,
@@ -188,23 +152,64 @@ fn main() -> Result<()> {
                     &device,
                     quiet,
                 )?;
-                let mut table = table2_markdown(&rows, trials);
-                table.push_str(&format!(
-                    "\nBudget: every run trained to at least {episodes} episodes of {} steps (each run's count is in \
-                     the table; the paper's was 2,000). This command's wall time: {:.1} min; runs already trained \
-                     that far were only evaluated.\n",
-                    base.env.horizon,
-                    start.elapsed().as_secs_f64() / 60.0
-                ));
-                print!("{table}");
+                let minutes = start.elapsed().as_secs_f64() / 60.0;
+                print!("{}", write_table2(&out, &rows, trials, &base, minutes)?);
                 println!("Reward curves: {}", out.join("curves.png").display());
-                write_atomic(&out.join("table2.md"), table.as_bytes())?;
-                write_atomic(
-                    &out.join("table2.json"),
-                    serde_json::to_string_pretty(&rows)?.as_bytes(),
-                )?;
             }
         }
         Ok(())
     })
+}
+
+/// Trains one SAC run and says what it did.
+fn train_command(
+    setting: Setting,
+    seed: u64,
+    episodes: usize,
+    out: &Path,
+    device: &Device,
+    quiet: bool,
+) -> Result<()> {
+    let config = RlConfig::new()
+        .with_setting(setting)
+        .with_seed(seed)
+        .with_episodes(episodes);
+    let progress = train(out, &config, device, quiet)?;
+    let successes = progress.episodes.iter().filter(|e| e.success).count();
+    println!(
+        "{} episodes, {} env steps, {} updates; {successes} training episodes opened the door; curve in {} and curve.png",
+        progress.episodes.len(),
+        progress.env_steps,
+        progress.updates,
+        out.join("curve.csv").display()
+    );
+    Ok(())
+}
+
+/// Evaluates a trained policy, on the simulator's state or on the decomposer's readings, and says how it did.
+fn eval_command(
+    run: &Path,
+    trials: usize,
+    decomposer: Option<&Path>,
+    device: &Device,
+    quiet: bool,
+) -> Result<()> {
+    let mut estimator = match decomposer {
+        Some(dir) => Some(estimator_for_run(run, dir, device)?),
+        None => None,
+    };
+    let result = evaluate_with(run, trials, device, quiet, estimator.as_mut())?;
+    println!(
+        "success rate {:.1}% ({} of {} randomised doors)",
+        100.0 * result.rate(),
+        result.successes,
+        result.trials
+    );
+    if let Some(p) = result.perception {
+        println!(
+            "decomposer readings: {}; handle error {:.1}°, hinge error {:.1}°, tree accuracy {:.3}, {:.1} ms per reading",
+            p.readings, p.handle_error_deg, p.hinge_error_deg, p.tree_accuracy, p.ms_per_reading
+        );
+    }
+    Ok(())
 }

@@ -178,30 +178,30 @@ fn z_as_x() -> Pose {
     ))
 }
 
-impl DoorEnv {
-    /// A fresh episode: the door placed by `seed` within the configured noise, the arm at home.
-    pub fn new(config: DoorConfig, setting: Setting, seed: u64) -> Self {
-        let mut rng = StdRng::seed_from_u64(seed);
-        let mut bodies = RigidBodySet::new();
-        let mut colliders = ColliderSet::new();
-        let mut multibody_joints = MultibodyJointSet::new();
-        let params = IntegrationParameters {
-            dt: 1.0 / (20.0 * config.substeps as f32),
-            ..IntegrationParameters::default()
-        };
+/// The bodies, colliders and multibody joints of an episode's world while it is built. The insertion order is
+/// the world's, and rapier's handles and so its simulation follow it.
+#[derive(Default)]
+struct Scene {
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    joints: MultibodyJointSet,
+}
 
-        // The arm: a fixed base, seven links on revolute joints at Franka's DH frames, the hand on link 7.
-        let base = bodies.insert(RigidBodyBuilder::fixed());
-        colliders.insert_with_parent(
+impl Scene {
+    /// The arm: a fixed base, seven links on revolute joints at Franka's DH frames, each link a row of balls
+    /// along the segment to the next joint's origin. Returns the base and the links.
+    fn add_arm(&mut self) -> (RigidBodyHandle, [RigidBodyHandle; DOF]) {
+        let base = self.bodies.insert(RigidBodyBuilder::fixed());
+        self.colliders.insert_with_parent(
             ColliderBuilder::cylinder(0.1, 0.1).translation(Vec3::new(0.0, 0.0, 0.1)),
             base,
-            &mut bodies,
+            &mut self.bodies,
         );
         let (frames, _) = panda::forward(&panda::HOME);
         let mut parent = base;
         let mut arm = [base; DOF];
         for i in 0..DOF {
-            let link = bodies.insert(
+            let link = self.bodies.insert(
                 RigidBodyBuilder::dynamic()
                     .pose(to_pose(&frames[i]))
                     .gravity_scale(0.0)
@@ -217,12 +217,12 @@ impl DoorEnv {
             let balls = 1 + (end.length() / LINK_RADIUS).ceil() as usize;
             for k in 0..balls {
                 let at = end * (k as f32 / (balls - 1).max(1) as f32);
-                colliders.insert_with_parent(
+                self.colliders.insert_with_parent(
                     ColliderBuilder::ball(LINK_RADIUS)
                         .translation(at)
                         .density(LINK_DENSITY / balls as f32),
                     link,
-                    &mut bodies,
+                    &mut self.bodies,
                 );
             }
             let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
@@ -239,17 +239,28 @@ impl DoorEnv {
                     ARM_STIFFNESS,
                     ARM_DAMPING,
                 );
-            multibody_joints.insert(parent, link, joint, true);
+            self.joints.insert(parent, link, joint, true);
             arm[i] = link;
             parent = link;
         }
+        (base, arm)
+    }
+
+    /// The hand on link 7 and two fingers sliding along its ±y, fingertips at the TCP; the arm's own contacts
+    /// off. Returns the fingers.
+    fn add_hand(
+        &mut self,
+        base: RigidBodyHandle,
+        arm: &[RigidBodyHandle; DOF],
+    ) -> [RigidBodyHandle; 2] {
+        let (frames, _) = panda::forward(&panda::HOME);
         let hand = to_pose(&panda::hand_offset());
-        colliders.insert_with_parent(
+        self.colliders.insert_with_parent(
             ColliderBuilder::cuboid(0.03, 0.1, 0.03)
                 .position(hand * Pose::from_translation(Vec3::new(0.0, 0.0, 0.03)))
                 .density(200.0),
             arm[DOF - 1],
-            &mut bodies,
+            &mut self.bodies,
         );
         // Two fingers sliding along the hand's ±y, fingertips at the TCP.
         let mut fingers = [base; 2];
@@ -262,19 +273,19 @@ impl DoorEnv {
             let world = to_pose(&frames[DOF - 1])
                 * mount
                 * Pose::from_translation(Vec3::new(FINGER_TRAVEL, 0.0, 0.0));
-            let finger = bodies.insert(
+            let finger = self.bodies.insert(
                 RigidBodyBuilder::dynamic()
                     .pose(world)
                     .gravity_scale(0.0)
                     .can_sleep(false),
             );
-            colliders.insert_with_parent(
+            self.colliders.insert_with_parent(
                 ColliderBuilder::cuboid(0.008, 0.01, 0.0225)
                     .translation(Vec3::new(0.0, 0.0, 0.0225))
                     .friction(1.5)
                     .density(500.0),
                 finger,
-                &mut bodies,
+                &mut self.bodies,
             );
             let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_PRISMATIC_AXES)
                 .local_frame1(mount)
@@ -282,18 +293,27 @@ impl DoorEnv {
                 .contacts_enabled(false)
                 .limits(JointAxis::LinX, [0.0, FINGER_TRAVEL])
                 .motor_position(JointAxis::LinX, FINGER_TRAVEL, ARM_STIFFNESS, ARM_DAMPING);
-            multibody_joints.insert(arm[DOF - 1], finger, joint, true);
+            self.joints.insert(arm[DOF - 1], finger, joint, true);
             fingers[k] = finger;
         }
 
         // Rapier's multibodies collide with themselves by default; the arm's neighbouring links overlap.
-        if let Some(link) = multibody_joints.rigid_body_link(arm[0]).copied()
-            && let Some(mb) = multibody_joints.get_multibody_mut(link.multibody)
+        if let Some(link) = self.joints.rigid_body_link(arm[0]).copied()
+            && let Some(mb) = self.joints.get_multibody_mut(link.multibody)
         {
             mb.set_self_contacts_enabled(false);
         }
 
-        // The door: a fixed frame, the panel on a vertical hinge, the lever on the panel.
+        fingers
+    }
+
+    /// The door: a fixed frame, the panel on a vertical hinge, the lever on the panel, placed by `rng` within the
+    /// configured noise. Returns the frame, the panel and the lever.
+    fn add_door(
+        &mut self,
+        config: &DoorConfig,
+        rng: &mut StdRng,
+    ) -> (RigidBodyHandle, RigidBodyHandle, RigidBodyHandle) {
         let dx = rng.random_range(-1.0..=1.0) * config.position_noise;
         let dy = rng.random_range(-1.0..=1.0) * config.position_noise;
         let yaw = rng.random_range(-1.0..=1.0) * config.yaw_noise;
@@ -304,54 +324,56 @@ impl DoorEnv {
                 nalgebra::Translation3::new(x + dx, y + dy, z),
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
             ) * nalgebra::Translation3::new(-pivot.x as f64, -pivot.y as f64, -pivot.z as f64);
-        let frame = bodies.insert(RigidBodyBuilder::fixed().pose(to_pose(&frame_pose)));
-        colliders.insert_with_parent(
+        let frame = self
+            .bodies
+            .insert(RigidBodyBuilder::fixed().pose(to_pose(&frame_pose)));
+        self.colliders.insert_with_parent(
             ColliderBuilder::cuboid(POST_HALF, POST_HALF, PANEL_HEIGHT / 2.0).translation(
                 Vec3::new(POST_CENTRE[0], POST_CENTRE[1], PANEL_HEIGHT / 2.0),
             ),
             frame,
-            &mut bodies,
+            &mut self.bodies,
         );
         let frame_pose = to_pose(&frame_pose);
-        let hinge = bodies.insert(
+        let hinge = self.bodies.insert(
             RigidBodyBuilder::dynamic()
                 .pose(frame_pose)
                 .can_sleep(false),
         );
-        colliders.insert_with_parent(
+        self.colliders.insert_with_parent(
             ColliderBuilder::cuboid(PANEL_THICKNESS / 2.0, HINGE_WIDTH / 2.0, PANEL_HEIGHT / 2.0)
                 .translation(Vec3::new(0.0, HINGE_WIDTH / 2.0, PANEL_HEIGHT / 2.0))
                 .density(100.0),
             hinge,
-            &mut bodies,
+            &mut self.bodies,
         );
         let hinge_joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
             .local_frame1(z_as_x())
             .local_frame2(z_as_x())
             .limits(JointAxis::AngX, [0.0, config.latch_play as f32])
             .motor_velocity(JointAxis::AngX, 0.0, HINGE_DAMPING);
-        multibody_joints.insert(frame, hinge, hinge_joint, true);
+        self.joints.insert(frame, hinge, hinge_joint, true);
         // The lever's pivot stands off the panel's robot side (−x); it points back towards the hinge (−y) and
         // turns about the panel's normal: positive angles push its free end down.
-        let handle = bodies.insert(
+        let handle = self.bodies.insert(
             RigidBodyBuilder::dynamic()
                 .pose(frame_pose * Pose::from_translation(pivot))
                 .gravity_scale(0.0)
                 .can_sleep(false),
         );
-        colliders.insert_with_parent(
+        self.colliders.insert_with_parent(
             ColliderBuilder::cuboid(LEVER_HALF, LEVER_LENGTH / 2.0, LEVER_HALF)
                 .translation(Vec3::new(0.0, -LEVER_LENGTH / 2.0, 0.0))
                 .friction(1.0)
                 .density(300.0),
             handle,
-            &mut bodies,
+            &mut self.bodies,
         );
-        colliders.insert_with_parent(
+        self.colliders.insert_with_parent(
             ColliderBuilder::cuboid(HANDLE_STANDOFF / 2.0, STEM_HALF, STEM_HALF)
                 .translation(Vec3::new(HANDLE_STANDOFF / 2.0, 0.0, 0.0)),
             handle,
-            &mut bodies,
+            &mut self.bodies,
         );
         let handle_joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
             .local_frame1(Pose::from_translation(pivot))
@@ -363,8 +385,29 @@ impl DoorEnv {
                 config.handle_spring as f32,
                 2.0 * (config.handle_spring as f32).sqrt(),
             );
-        multibody_joints.insert(hinge, handle, handle_joint, true);
+        self.joints.insert(hinge, handle, handle_joint, true);
 
+        (frame, hinge, handle)
+    }
+}
+
+impl DoorEnv {
+    /// A fresh episode: the door placed by `seed` within the configured noise, the arm at home.
+    pub fn new(config: DoorConfig, setting: Setting, seed: u64) -> Self {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let params = IntegrationParameters {
+            dt: 1.0 / (20.0 * config.substeps as f32),
+            ..IntegrationParameters::default()
+        };
+        let mut scene = Scene::default();
+        let (base, arm) = scene.add_arm();
+        let fingers = scene.add_hand(base, &arm);
+        let (frame, hinge, handle) = scene.add_door(&config, &mut rng);
+        let Scene {
+            bodies,
+            colliders,
+            joints: multibody_joints,
+        } = scene;
         let mut env = Self {
             hold: panda::forward(&panda::HOME).1.rotation,
             config,

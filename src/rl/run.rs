@@ -136,46 +136,7 @@ pub fn train(
     device: &Device,
     quiet: bool,
 ) -> crate::Result<Progress> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let config_path = dir.join("config.json");
-    let obs_dim = observation_dim(config.setting);
-    let (mut agent, mut buffer, mut progress) = if dir.join("progress.json").exists() {
-        let saved: RlConfig = read_json(&config_path)?;
-        if saved.setting != config.setting
-            || saved.seed != config.seed
-            || serde_json::to_value(&saved.sac).ok() != serde_json::to_value(&config.sac).ok()
-            || saved.env != config.env
-        {
-            return Err(Error::Invalid {
-                path: config_path,
-                problem: "this run was started with another config; use a new --out folder".into(),
-            });
-        }
-        let progress: Progress = read_json(&dir.join("progress.json"))?;
-        let resumed = progress.episodes.len() as u64;
-        let agent = Sac::load(
-            config.sac.clone(),
-            obs_dim,
-            ACTION_DIM,
-            device,
-            config.seed.wrapping_mul(1_000_003).wrapping_add(resumed),
-            &dir.join("agent"),
-        )?;
-        let bytes = std::fs::read(dir.join("buffer.bin"))
-            .map_err(|e| Error::io(dir.join("buffer.bin"), e))?;
-        let buffer = ReplayBuffer::from_bytes(&bytes).map_err(|problem| Error::Invalid {
-            path: dir.join("buffer.bin"),
-            problem,
-        })?;
-        (agent, buffer, progress)
-    } else {
-        write_json(&config_path, config)?;
-        (
-            Sac::new(config.sac.clone(), obs_dim, ACTION_DIM, device, config.seed),
-            ReplayBuffer::new(config.sac.buffer_capacity, obs_dim, ACTION_DIM),
-            Progress::default(),
-        )
-    };
+    let (mut agent, mut buffer, mut progress) = open_run(dir, config, device)?;
     let bar = crate::progress::bar(config.episodes as u64, "episodes");
     if quiet {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -184,53 +145,17 @@ pub fn train(
     let mut rng =
         StdRng::seed_from_u64(config.seed ^ 0x5eed_u64.wrapping_add(progress.updates as u64));
     while progress.episodes.len() < config.episodes {
-        let episode = progress.episodes.len() as u64;
         let start = Instant::now();
-        let mut env = DoorEnv::new(
-            config.env.clone(),
-            config.setting,
-            config.seed.wrapping_mul(1_000_003).wrapping_add(episode),
-        );
-        let mut obs = env.observation();
-        let (mut total, mut success) = (0.0, false);
-        loop {
-            let action = if progress.env_steps < config.sac.warmup_steps {
-                agent.random_action()
-            } else {
-                agent.act(&obs, false)
-            };
-            let a = [action[0], action[1], action[2], action[3]];
-            let step = env.step(&a);
-            total += step.reward;
-            success |= step.success;
-            buffer
-                .push(&Transition {
-                    obs: std::mem::take(&mut obs),
-                    action,
-                    reward: step.reward as f32,
-                    next_obs: step.observation.clone(),
-                    terminal: false,
-                })
-                .map_err(|problem| Error::Invalid {
-                    path: dir.to_path_buf(),
-                    problem,
-                })?;
-            obs = step.observation;
-            progress.env_steps += 1;
-            if progress.env_steps >= config.sac.warmup_steps {
-                for _ in 0..config.sac.updates_per_step {
-                    if let Some(batch) = buffer.sample(config.sac.batch_size, &mut rng) {
-                        agent.update(&batch);
-                        progress.updates += 1;
-                    }
-                }
-            }
-            if step.done {
-                break;
-            }
-        }
+        let (reward, success) = run_episode(
+            dir,
+            config,
+            &mut agent,
+            &mut buffer,
+            &mut progress,
+            &mut rng,
+        )?;
         progress.episodes.push(EpisodeRecord {
-            reward: total,
+            reward,
             success,
             seconds: start.elapsed().as_secs_f64(),
         });
@@ -250,6 +175,110 @@ pub fn train(
         &[run_curve(config, &progress)],
     )?;
     Ok(progress)
+}
+
+/// The agent, replay buffer and progress of the run in `dir`: its last checkpoint when it has one (and was
+/// started with the same config), else fresh ones, with the config written.
+fn open_run(
+    dir: &Path,
+    config: &RlConfig,
+    device: &Device,
+) -> crate::Result<(Sac, ReplayBuffer, Progress)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let config_path = dir.join("config.json");
+    let obs_dim = observation_dim(config.setting);
+    if !dir.join("progress.json").exists() {
+        write_json(&config_path, config)?;
+        return Ok((
+            Sac::new(config.sac.clone(), obs_dim, ACTION_DIM, device, config.seed),
+            ReplayBuffer::new(config.sac.buffer_capacity, obs_dim, ACTION_DIM),
+            Progress::default(),
+        ));
+    }
+    let saved: RlConfig = read_json(&config_path)?;
+    if saved.setting != config.setting
+        || saved.seed != config.seed
+        || serde_json::to_value(&saved.sac).ok() != serde_json::to_value(&config.sac).ok()
+        || saved.env != config.env
+    {
+        return Err(Error::Invalid {
+            path: config_path,
+            problem: "this run was started with another config; use a new --out folder".into(),
+        });
+    }
+    let progress: Progress = read_json(&dir.join("progress.json"))?;
+    let resumed = progress.episodes.len() as u64;
+    let agent = Sac::load(
+        config.sac.clone(),
+        obs_dim,
+        ACTION_DIM,
+        device,
+        config.seed.wrapping_mul(1_000_003).wrapping_add(resumed),
+        &dir.join("agent"),
+    )?;
+    let bytes =
+        std::fs::read(dir.join("buffer.bin")).map_err(|e| Error::io(dir.join("buffer.bin"), e))?;
+    let buffer = ReplayBuffer::from_bytes(&bytes).map_err(|problem| Error::Invalid {
+        path: dir.join("buffer.bin"),
+        problem,
+    })?;
+    Ok((agent, buffer, progress))
+}
+
+/// The next episode, on the door of its seed: random actions through the warm-up, the agent's after, and the
+/// agent's updates once the warm-up is over. Returns the episode's total reward and whether it opened the door.
+fn run_episode(
+    dir: &Path,
+    config: &RlConfig,
+    agent: &mut Sac,
+    buffer: &mut ReplayBuffer,
+    progress: &mut Progress,
+    rng: &mut StdRng,
+) -> crate::Result<(f64, bool)> {
+    let episode = progress.episodes.len() as u64;
+    let mut env = DoorEnv::new(
+        config.env.clone(),
+        config.setting,
+        config.seed.wrapping_mul(1_000_003).wrapping_add(episode),
+    );
+    let mut obs = env.observation();
+    let (mut total, mut success) = (0.0, false);
+    loop {
+        let action = if progress.env_steps < config.sac.warmup_steps {
+            agent.random_action()
+        } else {
+            agent.act(&obs, false)
+        };
+        let a = [action[0], action[1], action[2], action[3]];
+        let step = env.step(&a);
+        total += step.reward;
+        success |= step.success;
+        buffer
+            .push(&Transition {
+                obs: std::mem::take(&mut obs),
+                action,
+                reward: step.reward as f32,
+                next_obs: step.observation.clone(),
+                terminal: false,
+            })
+            .map_err(|problem| Error::Invalid {
+                path: dir.to_path_buf(),
+                problem,
+            })?;
+        obs = step.observation;
+        progress.env_steps += 1;
+        if progress.env_steps >= config.sac.warmup_steps {
+            for _ in 0..config.sac.updates_per_step {
+                if let Some(batch) = buffer.sample(config.sac.batch_size, rng) {
+                    agent.update(&batch);
+                    progress.updates += 1;
+                }
+            }
+        }
+        if step.done {
+            return Ok((total, success));
+        }
+    }
 }
 
 /// Success rate over `trials` randomised doors, with the policy's deterministic action.
@@ -547,6 +576,40 @@ pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
         }
     }
     out
+}
+
+/// The estimator that reads the door of the run in `run` with the trained decomposer in `decomposer_dir`.
+pub fn estimator_for_run(
+    run: &Path,
+    decomposer_dir: &Path,
+    device: &Device,
+) -> crate::Result<ArtiEstimator> {
+    let config = RlConfig::of_run(run)?;
+    let model = Decomposer::load(decomposer_dir, device)?;
+    ArtiEstimator::new(&config.env, model, decomposer_dir, config.seed)
+}
+
+/// Table 2 of `rows` with the budget it used (at least `base`'s episodes per run, `minutes` of wall time),
+/// written to `out/table2.md` and `out/table2.json`. Returns the markdown.
+pub fn write_table2(
+    out: &Path,
+    rows: &[Table2Row],
+    trials: usize,
+    base: &RlConfig,
+    minutes: f64,
+) -> crate::Result<String> {
+    let mut table = table2_markdown(rows, trials);
+    table.push_str(&format!(
+        "\nBudget: every run trained to at least {} episodes of {} steps (each run's count is in \
+         the table; the paper's was 2,000). This command's wall time: {minutes:.1} min; runs already trained \
+         that far were only evaluated.\n",
+        base.episodes, base.env.horizon,
+    ));
+    write_atomic(&out.join("table2.md"), table.as_bytes())?;
+    let json_path = out.join("table2.json");
+    let json = serde_json::to_string_pretty(rows).map_err(|e| json_error(&json_path, e))?;
+    write_atomic(&json_path, json.as_bytes())?;
+    Ok(table)
 }
 
 #[cfg(test)]
