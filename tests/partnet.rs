@@ -2,18 +2,57 @@
 
 mod common;
 
+use std::collections::BTreeSet;
+use std::path::Path;
+
 use artigraph::asset::{DatasetSummary, JointKind, load_object, object_dirs};
 use artigraph::cloud::{CaptureConfig, SurfaceModel, sample_state};
 use artigraph::graph::{GraphSample, pose_rng};
 
+/// What the folder's `INDEX.md` says it holds: one row per object, with its category and its joints by kind.
+struct Index {
+    objects: usize,
+    categories: BTreeSet<String>,
+    fixed_joints: usize,
+}
+
+fn index(root: &Path) -> Index {
+    let text = std::fs::read_to_string(root.join("INDEX.md")).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(2)
+        .map(|l| l.split('|').map(str::trim).collect())
+        .filter(|cells: &Vec<&str>| cells.len() > 3 && !cells[1].is_empty())
+        .collect();
+    let fixed_joints = rows
+        .iter()
+        .map(|cells| {
+            cells[3]
+                .split(',')
+                .filter_map(|kind| kind.trim().strip_prefix("fixed "))
+                .map(|n| n.parse::<usize>().unwrap())
+                .sum::<usize>()
+        })
+        .sum();
+    Index {
+        objects: rows.len(),
+        categories: rows.iter().map(|cells| cells[2].to_string()).collect(),
+        fixed_joints,
+    }
+}
+
 #[test]
-fn all_seventy_real_objects_load_with_meshes_and_capture() {
+fn every_real_object_loads_with_meshes_and_captures() {
     let Some(root) = common::partnet_root() else {
         return;
     };
     let table = common::name_table();
     let dirs = object_dirs(&root).unwrap();
-    assert_eq!(dirs.len(), 70, "the shared folder holds 70 objects");
+    assert_eq!(
+        dirs.len(),
+        index(&root).objects,
+        "one folder per row of INDEX.md"
+    );
     let capture = CaptureConfig::new().with_num_points(256);
     for dir in &dirs {
         let model = SurfaceModel::load(dir).unwrap_or_else(|e| panic!("{e}"));
@@ -30,15 +69,16 @@ fn all_seventy_real_objects_load_with_meshes_and_capture() {
 }
 
 #[test]
-fn summary_reports_seventy_objects_and_no_failure() {
+fn summary_reports_what_the_index_lists_and_no_failure() {
     let Some(root) = common::partnet_root() else {
         return;
     };
+    let index = index(&root);
     let summary = DatasetSummary::of_folder(&root).unwrap();
-    assert_eq!(summary.objects, 70);
+    assert_eq!(summary.objects, index.objects);
     assert!(summary.failed.is_empty(), "{:?}", summary.failed);
-    assert_eq!(summary.categories.len(), 20);
-    assert_eq!(summary.joints.fixed, 70, "one base joint per object");
+    assert_eq!(summary.categories.len(), index.categories.len());
+    assert_eq!(summary.joints.fixed, index.fixed_joints);
 }
 
 #[test]
