@@ -10,13 +10,17 @@ pub fn try_map<J: Sync, T: Send>(
     jobs: &[J],
     f: impl Fn(&J) -> crate::Result<T> + Sync,
 ) -> crate::Result<Vec<T>> {
+    map(jobs, f).into_iter().collect()
+}
+
+/// `f` of every job, in order, spread over the cores as [`try_map`] does.
+pub fn map<J: Sync, T: Send>(jobs: &[J], f: impl Fn(&J) -> T + Sync) -> Vec<T> {
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(jobs.len())
         .max(1);
     let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<crate::Result<T>>>> =
-        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let slots: Vec<Mutex<Option<T>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {

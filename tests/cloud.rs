@@ -64,8 +64,13 @@ fn part_seeded_fps_keeps_every_part_and_distinct_points() {
         3,
         "a part with fewer points than the floor keeps them all"
     );
-    assert!(count(2) >= 8, "part 2 kept {}", count(2));
-    assert!(count(0) >= 8, "part 0 kept {}", count(0));
+    // The floors take at most half of the cloud: 30 / (2 · 3) = 5 points a part here.
+    assert!(count(2) >= 5, "part 2 kept {}", count(2));
+    assert!(count(0) >= 5, "part 0 kept {}", count(0));
+    // A cloud with room for them keeps the whole floor of 8.
+    let roomy = part_seeded_fps(&points, &labels, 3, 60, 8);
+    let roomy_count = |part: u32| roomy.iter().filter(|&&i| labels[i] == part).count();
+    assert!(roomy_count(2) >= 8 && roomy_count(0) >= 8);
     // A cloud too small for the floor still keeps a point of every part.
     let tiny = part_seeded_fps(&points, &labels, 3, 4, 8);
     assert_eq!(tiny.len(), 4);

@@ -2,10 +2,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
+use artigraph::eval::report::{ReportRow, table1_markdown};
 use artigraph::train::run::{
-    RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
+    RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
+    ensure_tokenizer, save_run_config,
 };
 use clap::{Parser, ValueEnum};
 
@@ -47,6 +49,10 @@ struct Args {
     /// Print the code's default config (what configs/default.json holds) and stop.
     #[arg(long)]
     print_defaults: bool,
+    /// Points the config's data source named NAME at PATH, in both data configs, for example
+    /// `--source-root partnet=/data/partnet-mobility` for a full PartNet-Mobility download. Repeatable.
+    #[arg(long, value_name = "NAME=PATH")]
+    source_root: Vec<String>,
 }
 
 fn main() -> Result<()> {
@@ -67,6 +73,16 @@ fn run(args: Args) -> Result<()> {
     };
     if let Some(run) = &args.run {
         config.run_dir = run.display().to_string();
+    }
+    for spec in &args.source_root {
+        let Some((name, root)) = spec.split_once('=') else {
+            bail!("--source-root takes NAME=PATH, not `{spec}`");
+        };
+        let changed = config.tokenizer_data.set_source_root(name, root)
+            + config.parts_data.set_source_root(name, root);
+        if changed == 0 {
+            bail!("--source-root {spec}: the config has no data source named `{name}`");
+        }
     }
     if args.print_config {
         println!("{config}");
@@ -117,6 +133,23 @@ fn run(args: Args) -> Result<()> {
         "| {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.3} | {:.3} |",
         m.lang_acc, m.conf_acc, m.type_acc, m.rev_err_deg, m.pris_err_cm, m.edge_f1, m.tree_acc
     );
+    let categories = ensure_category_metrics(&config, &parts, &device)?;
+    if categories.len() > 1 {
+        let rows: Vec<ReportRow> = categories
+            .into_iter()
+            .map(|c| ReportRow {
+                label: c.category,
+                group: None,
+                objects: c.objects,
+                samples: c.samples,
+                metrics: c.metrics,
+            })
+            .collect();
+        println!(
+            "\ntest split by category:\n\n{}",
+            table1_markdown("category", &rows)
+        );
+    }
     if let Some(bytes) = artigraph::progress::peak_memory_bytes() {
         println!("\npeak memory {:.0} MiB", bytes as f64 / (1 << 20) as f64);
     }

@@ -80,9 +80,10 @@ fn farthest(dist: &[f32]) -> usize {
 }
 
 /// Farthest-point sampling of `n` points in which every part keeps at least `per_part` of its points (all of
-/// them when it has fewer, and fewer each when `n` cannot hold `per_part` of every part). Each part's share is
-/// picked first by farthest-point sampling within the part. A part of one point has no shape to name and no
-/// extent to tell which neighbour it hangs on.
+/// them when it has fewer). The floors take at most half of `n`, at least one point a part: a keyboard of 116
+/// keys keeps 4 points a key and half the cloud for the whole surface, where 8 a key would leave its frame 96 of
+/// 1024. Each part's share is picked first by farthest-point sampling within the part. A part of one point has no
+/// shape to name and no extent to tell which neighbour it hangs on.
 ///
 /// # Shapes
 /// `points`, `labels`: [num_points]; labels in 0..num_parts; returns [min(n, num_points)].
@@ -93,7 +94,7 @@ pub fn part_seeded_fps(
     n: usize,
     per_part: usize,
 ) -> Vec<usize> {
-    let per_part = per_part.min(n / num_parts.max(1)).max(1);
+    let per_part = per_part.min(n / (2 * num_parts.max(1))).max(1);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); num_parts];
     for (i, &l) in labels.iter().enumerate() {
         if let Some(m) = members.get_mut(l as usize) {

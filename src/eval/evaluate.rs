@@ -1,6 +1,6 @@
 //! `eval`: a trained run on its test split or on another data folder, and the paper's two ablations.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use burn::prelude::*;
@@ -15,15 +15,10 @@ use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
 use crate::train::gnn::{PartDataset, evaluate_gnn};
 use crate::train::run::{
-    RunConfig, TrainedRun, ensure_gnn_in, ensure_part_embeddings, features_of,
+    RunConfig, TrainedRun, category_metrics, ensure_gnn_in, ensure_part_embeddings, features_of,
 };
 
-/// An object of a data folder that could not be evaluated, and why.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SkippedObject {
-    pub path: PathBuf,
-    pub reason: String,
-}
+pub use crate::graph::SkippedObject;
 
 /// A run evaluated on a data folder.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -119,24 +114,17 @@ pub fn evaluate_data(
         samples: all.items.len(),
         metrics: evaluate_gnn(&gnn, &all, table.clone(), device),
     }];
-    let mut categories: Vec<String> = samples.samples.iter().map(|s| s.category.clone()).collect();
-    categories.sort();
-    categories.dedup();
-    for category in categories {
-        let items: Vec<_> = all
-            .items
-            .iter()
-            .filter(|i| i.sample.category == category)
-            .cloned()
-            .collect();
-        rows.push(ReportRow {
-            label: category,
-            group: None,
-            objects: distinct_objects(items.iter().map(|i| &i.sample)),
-            samples: items.len(),
-            metrics: evaluate_gnn(&gnn, &PartDataset { items }, table.clone(), device),
-        });
-    }
+    rows.extend(
+        category_metrics(&gnn, &all, table, device)
+            .into_iter()
+            .map(|c| ReportRow {
+                label: c.category,
+                group: None,
+                objects: c.objects,
+                samples: c.samples,
+                metrics: c.metrics,
+            }),
+    );
     Ok(DataEvaluation { rows, skipped })
 }
 

@@ -14,9 +14,68 @@ use crate::cloud::{CaptureConfig, SurfaceModel, sample_state};
 use crate::graph::NameTable;
 use crate::progress::bar;
 
+/// One folder of objects a run's data is drawn from. Every field but `root` may be left out of a config.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct DataSource {
+    /// What `train --source-root NAME=PATH` calls this source, to point it at another folder (a full
+    /// PartNet-Mobility download, say) without editing the config.
+    #[serde(default)]
+    pub name: String,
+    /// Folder of object folders in the PartNet-Mobility format.
+    pub root: String,
+    /// Categories kept, in either spelling (`storage_furniture` or `StorageFurniture`); empty keeps all.
+    #[serde(default)]
+    pub categories: Vec<String>,
+    /// K for this source's objects; the data config's `poses_per_instance` when absent.
+    #[serde(default)]
+    pub poses_per_instance: Option<usize>,
+    /// Whether the generator writes the missing instances of its synthetic categories into `root`. Off for a
+    /// folder of real objects, which is only read.
+    #[serde(default)]
+    pub synthetic: bool,
+}
+
+impl DataSource {
+    /// Every object of `root`, read only, at the data config's poses.
+    pub fn new(root: impl Into<String>) -> Self {
+        Self {
+            name: String::new(),
+            root: root.into(),
+            categories: Vec::new(),
+            poses_per_instance: None,
+            synthetic: false,
+        }
+    }
+    pub fn with_name(self, name: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            ..self
+        }
+    }
+    pub fn with_categories(self, categories: Vec<String>) -> Self {
+        Self { categories, ..self }
+    }
+    pub fn with_poses_per_instance(self, poses: usize) -> Self {
+        Self {
+            poses_per_instance: Some(poses),
+            ..self
+        }
+    }
+    pub fn with_synthetic(self, synthetic: bool) -> Self {
+        Self { synthetic, ..self }
+    }
+}
+
+/// An object of a data folder that could not be used, and why.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SkippedObject {
+    pub path: std::path::PathBuf,
+    pub reason: String,
+}
+
 #[derive(Config, Debug)]
 pub struct DatasetConfig {
-    /// Folder of object folders in the PartNet-Mobility format.
+    /// Folder of object folders in the PartNet-Mobility format: the one source of a config without `sources`.
     #[config(default = "String::from(\"datasets/synthetic\")")]
     pub root: String,
     /// Categories kept, in either spelling (`storage_furniture` or `StorageFurniture`); empty keeps all.
@@ -36,36 +95,122 @@ pub struct DatasetConfig {
     /// A name table in the format of `datasets/part_name_embeddings.json`.
     #[config(default = "String::from(DEFAULT_NAME_TABLE)")]
     pub name_table: String,
+    /// Several folders, each with its own categories and poses, in place of `root` and `categories` (for
+    /// example the real objects of `../shared/partnet-mobility` beside synthetic ones). Absent: `root` alone,
+    /// so configs written before sources existed read as they did.
+    #[config(default = "None")]
+    pub sources: Option<Vec<DataSource>>,
+}
+
+/// The objects of a data config, each with its number of poses, and those that could not be used.
+pub struct LoadedModels {
+    pub models: Vec<(SurfaceModel, usize)>,
+    pub skipped: Vec<SkippedObject>,
 }
 
 impl DatasetConfig {
-    /// Loads every object under `root` in the selected categories, sorted by folder name.
-    pub fn load_models(&self) -> crate::Result<Vec<SurfaceModel>> {
-        let root = std::path::Path::new(&self.root);
-        let mut models = Vec::new();
-        for dir in object_dirs(root)? {
-            let object = load_object(&dir)?;
-            if category_selected(object.category(), &self.categories) {
-                let meshes = load_geometry(&object)?;
-                models.push(SurfaceModel::new(object, meshes)?);
+    /// The folders the data comes from: `sources`, or the one source `root` with `categories`, which the
+    /// generator fills.
+    pub fn effective_sources(&self) -> Vec<DataSource> {
+        if let Some(sources) = self.sources.as_ref().filter(|s| !s.is_empty()) {
+            return sources.clone();
+        }
+        vec![
+            DataSource::new(self.root.clone())
+                .with_categories(self.categories.clone())
+                .with_synthetic(true),
+        ]
+    }
+
+    /// Points every source named `name` at `root` instead; returns how many it changed.
+    pub fn set_source_root(&mut self, name: &str, root: &str) -> usize {
+        let mut changed = 0;
+        let sources = self.sources.iter_mut().flatten();
+        for source in sources.filter(|s| s.name == name) {
+            source.root = root.to_string();
+            changed += 1;
+        }
+        changed
+    }
+
+    /// Loads every object of every source in the selected categories, each source sorted by folder name. An
+    /// object that does not load is skipped and listed with the reason; a source that cannot be read at all, or
+    /// a config that yields no object, is an error.
+    pub fn load_sources(&self) -> crate::Result<LoadedModels> {
+        let (mut models, mut skipped) = (Vec::new(), Vec::new());
+        for source in self.effective_sources() {
+            let poses = source.poses_per_instance.unwrap_or(self.poses_per_instance);
+            for dir in object_dirs(std::path::Path::new(&source.root))? {
+                let loaded = load_object(&dir).and_then(|object| {
+                    if !category_selected(object.category(), &source.categories) {
+                        return Ok(None);
+                    }
+                    let meshes = load_geometry(&object)?;
+                    SurfaceModel::new(object, meshes).map(Some)
+                });
+                match loaded {
+                    Ok(Some(model)) => models.push((model, poses)),
+                    Ok(None) => {}
+                    Err(e) => skipped.push(SkippedObject {
+                        path: dir,
+                        reason: e.to_string(),
+                    }),
+                }
             }
         }
         if models.is_empty() {
+            let sources: Vec<String> = self
+                .effective_sources()
+                .iter()
+                .map(|s| format!("{} {:?}", s.root, s.categories))
+                .collect();
             return Err(crate::Error::Invalid {
-                path: root.to_path_buf(),
-                problem: format!("no object of categories {:?}", self.categories),
+                path: std::path::PathBuf::from(&self.root),
+                problem: format!("no usable object in {}", sources.join(", ")),
             });
         }
-        Ok(models)
+        Ok(LoadedModels { models, skipped })
+    }
+
+    /// The usable objects of every source, sorted by folder name within each.
+    pub fn load_models(&self) -> crate::Result<Vec<SurfaceModel>> {
+        Ok(self
+            .load_sources()?
+            .models
+            .into_iter()
+            .map(|(m, _)| m)
+            .collect())
     }
 
     /// The train, valid and test datasets: instances split per category, K poses each.
     pub fn build(&self) -> crate::Result<SplitDatasets> {
+        self.build_reporting().map(|(splits, _)| splits)
+    }
+
+    /// [`build`](Self::build), and the objects left out: those that do not load, and those of which some pose
+    /// gives no sample (a part name the table lacks, a capture that fails). The splits are drawn over the
+    /// objects that remain.
+    pub fn build_reporting(&self) -> crate::Result<(SplitDatasets, Vec<SkippedObject>)> {
         let table = NameTable::load(std::path::Path::new(&self.name_table))?;
-        let models = self.load_models()?;
-        let instances: Vec<(String, String)> = models
+        let LoadedModels {
+            models,
+            mut skipped,
+        } = self.load_sources()?;
+        let all: Vec<(&SurfaceModel, usize)> = models.iter().map(|(m, k)| (m, *k)).collect();
+        let (samples, failed) = GraphDataset::build_each(&all, &self.capture, self.seed, &table);
+        let mut kept = Vec::new();
+        for ((model, _), (samples, failure)) in models.iter().zip(samples.into_iter().zip(failed)) {
+            match failure {
+                Some(reason) => skipped.push(SkippedObject {
+                    path: model.object.source().to_path_buf(),
+                    reason,
+                }),
+                None => kept.push((model, samples)),
+            }
+        }
+        let instances: Vec<(String, String)> = kept
             .iter()
-            .map(|m| (m.object.id().to_string(), m.object.category().to_string()))
+            .map(|(m, _)| (m.object.id().to_string(), m.object.category().to_string()))
             .collect();
         let splits = split_instances(
             &instances,
@@ -73,26 +218,20 @@ impl DatasetConfig {
             self.valid_fraction,
             self.test_fraction,
         );
-        let build = |which: Split| {
-            let chosen: Vec<&SurfaceModel> = models
-                .iter()
-                .zip(&splits)
-                .filter(|&(_, &s)| s == which)
-                .map(|(m, _)| m)
-                .collect();
-            GraphDataset::build(
-                &chosen,
-                self.poses_per_instance,
-                &self.capture,
-                self.seed,
-                &table,
-            )
+        let mut datasets = SplitDatasets {
+            train: GraphDataset::default(),
+            valid: GraphDataset::default(),
+            test: GraphDataset::default(),
         };
-        Ok(SplitDatasets {
-            train: build(Split::Train)?,
-            valid: build(Split::Valid)?,
-            test: build(Split::Test)?,
-        })
+        for ((_, samples), split) in kept.into_iter().zip(splits) {
+            let dataset = match split {
+                Split::Train => &mut datasets.train,
+                Split::Valid => &mut datasets.valid,
+                Split::Test => &mut datasets.test,
+            };
+            dataset.samples.extend(samples);
+        }
+        Ok((datasets, skipped))
     }
 }
 
@@ -209,17 +348,63 @@ impl GraphDataset {
             .collect();
         let progress = bar(jobs.len() as u64, "graph samples");
         let samples = crate::parallel::try_map(&jobs, |&(m, pose)| {
-            let model = models[m];
-            let mut rng = pose_rng(seed, model.object.id(), pose);
-            let q = sample_state(&model.object, &mut rng);
-            let cloud = model.capture(&q, capture, &mut rng)?;
+            let sample = sample_of(models[m], pose, capture, seed, table);
             progress.inc(1);
-            let sample = GraphSample::new(model, cloud, &q, table)?;
-            Ok(GraphSample { pose, ..sample })
+            sample
         })?;
         progress.finish_and_clear();
         Ok(Self { samples })
     }
+}
+
+impl GraphDataset {
+    /// Each model's samples, K of its own per model, or the first error among them: [`build`](Self::build) for
+    /// objects of which some may fail, where one failure leaves out that object alone. Samples are as `build`
+    /// makes them, so the same models give the same samples either way.
+    pub fn build_each(
+        models: &[(&SurfaceModel, usize)],
+        capture: &CaptureConfig,
+        seed: u64,
+        table: &NameTable,
+    ) -> (Vec<Vec<GraphSample>>, Vec<Option<String>>) {
+        let jobs: Vec<(usize, usize)> = (0..models.len())
+            .flat_map(|m| (0..models[m].1).map(move |p| (m, p)))
+            .collect();
+        let progress = bar(jobs.len() as u64, "graph samples");
+        let results: Vec<crate::Result<GraphSample>> = crate::parallel::map(&jobs, |&(m, pose)| {
+            let result = sample_of(models[m].0, pose, capture, seed, table);
+            progress.inc(1);
+            result
+        });
+        progress.finish_and_clear();
+        let mut samples: Vec<Vec<GraphSample>> = vec![Vec::new(); models.len()];
+        let mut failed: Vec<Option<String>> = vec![None; models.len()];
+        for (&(m, _), result) in jobs.iter().zip(results) {
+            match result {
+                Ok(sample) => samples[m].push(sample),
+                Err(e) => {
+                    failed[m].get_or_insert_with(|| e.to_string());
+                }
+            }
+        }
+        (samples, failed)
+    }
+}
+
+/// Pose `pose` of `model`: a joint state drawn within limits and one labeled cloud, from the pose's own seeded
+/// generator.
+fn sample_of(
+    model: &SurfaceModel,
+    pose: usize,
+    capture: &CaptureConfig,
+    seed: u64,
+    table: &NameTable,
+) -> crate::Result<GraphSample> {
+    let mut rng = pose_rng(seed, model.object.id(), pose);
+    let q = sample_state(&model.object, &mut rng);
+    let cloud = model.capture(&q, capture, &mut rng)?;
+    let sample = GraphSample::new(model, cloud, &q, table)?;
+    Ok(GraphSample { pose, ..sample })
 }
 
 /// Item `index` of an in-memory dataset, or an error naming the index and the size.

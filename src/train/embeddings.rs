@@ -115,13 +115,16 @@ pub fn cache_key(
     pooling: &ChamferPooling,
 ) -> crate::Result<String> {
     let tokenizer = std::fs::read(tokenizer_file).map_err(|e| Error::io(tokenizer_file, e))?;
-    let fingerprint = data_fingerprint(Path::new(&data.root))?;
+    let mut fingerprints = Vec::new();
+    for source in data.effective_sources() {
+        fingerprints.extend(data_fingerprint(Path::new(&source.root))?.to_le_bytes());
+    }
     let pooling = format!("{}:{}", pooling.temperature, pooling.epsilon);
     let hash = stable_hash(&[
         &tokenizer,
         data.to_string().as_bytes(),
         pooling.as_bytes(),
-        &fingerprint.to_le_bytes(),
+        &fingerprints,
     ]);
     Ok(format!("{hash:016x}"))
 }

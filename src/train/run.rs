@@ -18,7 +18,7 @@ use crate::atomic::write_atomic;
 use crate::error::Error;
 use crate::eval::metrics::DecompositionMetrics;
 use crate::graph::NameTable;
-use crate::graph::{DatasetConfig, category_key};
+use crate::graph::{DataSource, DatasetConfig, category_key};
 use crate::graph::{GraphDataset, SplitDatasets};
 use crate::model::dvae::DiscreteVae;
 use crate::model::pooling::PoolingConfig;
@@ -86,18 +86,31 @@ impl RunConfig {
     }
 }
 
-/// Makes sure the data root holds what the data config asks for: each category the generator knows gets its
-/// `generate.instances` synthetic instances (missing ones are written; existing ones are left as they are), and
-/// any other category must already have objects there.
+/// Makes sure every source of `data` holds what it asks for. A synthetic source gets `generate.instances`
+/// instances of each category the generator knows (missing ones are written; existing ones are left as they
+/// are); any other category, and every category of a source of real objects, must already have objects there.
 pub fn ensure_data(data: &DatasetConfig, generate: &GenerateConfig) -> crate::Result<()> {
-    let root = Path::new(&data.root);
-    let wanted: Vec<String> = if data.categories.is_empty() {
-        Category::ALL.iter().map(|c| c.name().to_string()).collect()
-    } else {
-        data.categories.clone()
+    data.effective_sources()
+        .iter()
+        .try_for_each(|source| ensure_source(source, generate))
+}
+
+fn ensure_source(source: &DataSource, generate: &GenerateConfig) -> crate::Result<()> {
+    let root = Path::new(&source.root);
+    if !source.synthetic && !root.is_dir() {
+        return Err(Error::Invalid {
+            path: root.to_path_buf(),
+            problem: "no such folder (a source of real objects is read, never generated)".into(),
+        });
+    }
+    let wanted: Vec<String> = match (source.categories.is_empty(), source.synthetic) {
+        (true, true) => Category::ALL.iter().map(|c| c.name().to_string()).collect(),
+        (true, false) => return Ok(()),
+        (false, _) => source.categories.clone(),
     };
-    // The categories already in the root, read once, and only when some wanted category is not synthetic.
-    let scan = wanted.iter().any(|name| Category::parse(name).is_none()) && root.is_dir();
+    let generated = |name: &str| source.synthetic && Category::parse(name).is_some();
+    // The categories already in the root, read once, and only when some wanted category is not generated.
+    let scan = wanted.iter().any(|name| !generated(name)) && root.is_dir();
     let present: Vec<String> = if scan {
         object_dirs(root)?
             .iter()
@@ -109,14 +122,14 @@ pub fn ensure_data(data: &DatasetConfig, generate: &GenerateConfig) -> crate::Re
     };
     let mut synthetic = Vec::new();
     for name in &wanted {
-        match Category::parse(name) {
+        match Category::parse(name).filter(|_| source.synthetic) {
             Some(category) => synthetic.push(category),
             None => {
                 if !present.contains(&category_key(name)) {
                     return Err(Error::Invalid {
                         path: root.to_path_buf(),
                         problem: format!(
-                            "no objects of `{name}`, and it is not a category the generator knows"
+                            "no objects of `{name}`, and it is not a category the generator writes here"
                         ),
                     });
                 }
@@ -138,6 +151,28 @@ pub fn ensure_data(data: &DatasetConfig, generate: &GenerateConfig) -> crate::Re
         write_dataset(root, &synthetic, generate.instances, generate.seed)?;
     }
     Ok(())
+}
+
+/// `data`'s splits, with the objects it left out printed and written to `<run>/skipped-<which>.json`, so that a
+/// run over a real collection says what it did not use and why.
+fn build_reported(
+    config: &RunConfig,
+    data: &DatasetConfig,
+    which: &str,
+) -> crate::Result<SplitDatasets> {
+    let (splits, skipped) = data.build_reporting()?;
+    if !skipped.is_empty() {
+        println!("{which} data: skipped {} objects:", skipped.len());
+        for s in &skipped {
+            println!("- {}: {}", s.path.display(), s.reason);
+        }
+    }
+    let json = serde_json::to_string_pretty(&skipped).unwrap_or_default();
+    write_atomic(
+        &config.run_dir().join(format!("skipped-{which}.json")),
+        json.as_bytes(),
+    )?;
+    Ok(splits)
 }
 
 /// The tokenizer of a run: loaded when `tokenizer.bpk` exists (and `resume` is off), else pretrained.
@@ -171,7 +206,7 @@ pub fn ensure_tokenizer(
         println!("tokenizer: reusing {}", path.display());
         return Ok((model, report));
     }
-    let splits = config.tokenizer_data.build()?;
+    let splits = build_reported(config, &config.tokenizer_data, "tokenizer")?;
     let seed = config.tokenizer.seed;
     let train = group_dataset(&splits.train, &config.tokenizer.model, seed);
     let valid = group_dataset(&splits.valid, &config.tokenizer.model, seed.wrapping_add(1));
@@ -203,7 +238,7 @@ pub fn ensure_part_embeddings(
     tokenizer: &DiscreteVae,
     device: &Device,
 ) -> crate::Result<PartData> {
-    let splits = config.parts_data.build()?;
+    let splits = build_reported(config, &config.parts_data, "parts")?;
     let pooling = config.pooling.init();
     let dir = config.run_dir().join("embeddings");
     let key = cache_key(
@@ -247,6 +282,75 @@ pub fn ensure_gnn(
     let json = serde_json::to_string_pretty(&metrics).unwrap_or_default();
     write_atomic(&config.run_dir().join("metrics.json"), json.as_bytes())?;
     Ok(metrics)
+}
+
+/// One category's share of a run's test split.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CategoryMetrics {
+    pub category: String,
+    pub objects: usize,
+    pub samples: usize,
+    #[serde(flatten)]
+    pub metrics: DecompositionMetrics,
+}
+
+/// `model`'s metrics on each category of `data`, in category order.
+pub fn category_metrics(
+    model: &GnnModel,
+    data: &PartDataset,
+    table: Arc<NameTable>,
+    device: &Device,
+) -> Vec<CategoryMetrics> {
+    let mut categories: Vec<&str> = data
+        .items
+        .iter()
+        .map(|i| i.sample.category.as_str())
+        .collect();
+    categories.sort_unstable();
+    categories.dedup();
+    categories
+        .into_iter()
+        .map(|category| {
+            let items: Vec<_> = data
+                .items
+                .iter()
+                .filter(|i| i.sample.category == category)
+                .cloned()
+                .collect();
+            let mut ids: Vec<&str> = items.iter().map(|i| i.sample.object_id.as_str()).collect();
+            ids.sort_unstable();
+            ids.dedup();
+            CategoryMetrics {
+                category: category.to_string(),
+                objects: ids.len(),
+                samples: items.len(),
+                metrics: evaluate_gnn(model, &PartDataset { items }, table.clone(), device),
+            }
+        })
+        .collect()
+}
+
+/// The trained run's test metrics per category, written to `<run>/metrics_by_category.json`.
+pub fn ensure_category_metrics(
+    config: &RunConfig,
+    parts: &PartData,
+    device: &Device,
+) -> crate::Result<Vec<CategoryMetrics>> {
+    let features = features_of(config, &config.gnn)?;
+    let table = Arc::new(NameTable::load(Path::new(&config.parts_data.name_table))?);
+    let model = load_gnn(
+        &config.run_dir().join("gnn").join(GNN_FILE),
+        &config.gnn,
+        device,
+    )?;
+    let test = PartDataset::new(&parts.splits.test, &parts.test, features);
+    let rows = category_metrics(&model, &test, table, device);
+    let json = serde_json::to_string_pretty(&rows).unwrap_or_default();
+    write_atomic(
+        &config.run_dir().join("metrics_by_category.json"),
+        json.as_bytes(),
+    )?;
+    Ok(rows)
 }
 
 /// The geometric inputs `gnn` asks for; an unsupported size is an error naming the run's config.

@@ -1,0 +1,174 @@
+//! A run's data from several folders: the config round-trips, broken objects are skipped and reported rather
+//! than fatal, and a source can be pointed elsewhere by name.
+
+mod common;
+
+use std::path::Path;
+
+use artigraph::asset::synthetic::{Category, write_dataset};
+use artigraph::cloud::CaptureConfig;
+use artigraph::graph::{DataSource, DatasetConfig};
+use artigraph::train::run::{GenerateConfig, RunConfig, ensure_data};
+
+fn name_table() -> String {
+    format!(
+        "{}/datasets/part_name_embeddings.json",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+/// A data config over `sources`, small clouds, the shipped name table.
+fn config(sources: Vec<DataSource>) -> DatasetConfig {
+    let mut config = DatasetConfig::new()
+        .with_sources(Some(sources))
+        .with_poses_per_instance(2)
+        .with_capture(CaptureConfig::new().with_num_points(64));
+    config.name_table = name_table();
+    config
+}
+
+#[test]
+fn a_multi_source_config_round_trips() {
+    let data = config(vec![
+        DataSource::new("datasets/synthetic")
+            .with_categories(vec!["laptop".into()])
+            .with_synthetic(true),
+        DataSource::new("../shared/partnet-mobility")
+            .with_name("partnet")
+            .with_poses_per_instance(5),
+    ]);
+    let run = RunConfig::new()
+        .with_tokenizer_data(data.clone())
+        .with_parts_data(data);
+    let text = run.to_string();
+    let back: RunConfig = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.to_string(), text);
+    let sources = back.parts_data.effective_sources();
+    assert_eq!(sources.len(), 2);
+    assert_eq!(sources[1].name, "partnet");
+    assert_eq!(sources[1].poses_per_instance, Some(5));
+    assert!(sources[0].synthetic && !sources[1].synthetic);
+
+    // A config without sources is its one `root`, which the generator fills: the configs written before
+    // sources existed read as they did.
+    let single = DatasetConfig::new();
+    let sources = single.effective_sources();
+    assert_eq!(sources.len(), 1);
+    assert_eq!(sources[0].root, single.root);
+    assert!(sources[0].synthetic);
+
+    // The shipped partnet config reads every real object, beside nothing synthetic.
+    let partnet =
+        RunConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/partnet.json"))
+            .unwrap();
+    for data in [&partnet.tokenizer_data, &partnet.parts_data] {
+        let sources = data.effective_sources();
+        assert!(sources.iter().any(|s| s.name == "partnet" && !s.synthetic));
+    }
+}
+
+#[test]
+fn samples_come_from_every_source_with_its_own_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    write_dataset(&a, &[Category::Laptop], 5, 0).unwrap();
+    write_dataset(&b, &[Category::TrashCan], 5, 1).unwrap();
+    let data = config(vec![
+        DataSource::new(a.display().to_string()),
+        DataSource::new(b.display().to_string()).with_poses_per_instance(3),
+    ]);
+    let splits = data.build().unwrap();
+    let all: Vec<_> = [&splits.train, &splits.valid, &splits.test]
+        .iter()
+        .flat_map(|d| d.samples.iter())
+        .collect();
+    let count = |category: &str| all.iter().filter(|s| s.category == category).count();
+    assert_eq!(count("Laptop"), 5 * 2);
+    assert_eq!(count("TrashCan"), 5 * 3);
+}
+
+#[test]
+fn a_broken_object_is_skipped_and_reported_not_fatal() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), &[Category::Laptop], 6, 0).unwrap();
+    // A URDF that is not XML, and a well-formed object whose part name the table lacks.
+    let garbage = dir.path().join("zz_garbage");
+    std::fs::create_dir_all(&garbage).unwrap();
+    std::fs::write(garbage.join("mobility.urdf"), "\u{0}\u{1} not a urdf").unwrap();
+    let unnamed = common::write_object(
+        &dir.path().join("zz_unnamed"),
+        &common::two_part_urdf(common::GOOD_JOINT),
+        "link_0 slider no_such_part_name\nlink_1 heavy furniture_body\n",
+    );
+    std::fs::write(unnamed.join("meta.json"), r#"{"model_cat": "Laptop"}"#).unwrap();
+
+    let data = config(vec![DataSource::new(dir.path().display().to_string())]);
+    let (splits, skipped) = data.build_reporting().unwrap();
+    let paths: Vec<String> = skipped
+        .iter()
+        .map(|s| s.path.display().to_string())
+        .collect();
+    assert_eq!(skipped.len(), 2, "{skipped:?}");
+    assert!(paths.iter().any(|p| p.contains("zz_garbage")), "{paths:?}");
+    assert!(paths.iter().any(|p| p.contains("zz_unnamed")), "{paths:?}");
+    let unnamed = skipped
+        .iter()
+        .find(|s| s.path.display().to_string().contains("zz_unnamed"));
+    let reason = &unnamed.unwrap().reason;
+    assert!(reason.contains("no_such_part_name"), "{reason}");
+    // The six good laptops are all there, none of the broken two.
+    let objects: std::collections::BTreeSet<_> = [&splits.train, &splits.valid, &splits.test]
+        .iter()
+        .flat_map(|d| d.samples.iter().map(|s| s.object_id.clone()))
+        .collect();
+    assert_eq!(objects.len(), 6);
+    assert!(objects.iter().all(|id| !id.starts_with("zz_")));
+}
+
+#[test]
+fn a_source_is_pointed_elsewhere_by_name_and_a_real_one_is_never_generated() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut data = config(vec![
+        DataSource::new("somewhere/else").with_name("partnet"),
+        DataSource::new("datasets/synthetic").with_synthetic(true),
+    ]);
+    // A source of real objects is read, never written: a missing folder is an error naming it.
+    let err = ensure_data(&data, &GenerateConfig::new())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("somewhere/else"), "{err}");
+    assert_eq!(
+        data.set_source_root("partnet", &dir.path().display().to_string()),
+        1
+    );
+    assert_eq!(data.set_source_root("no_such_source", "x"), 0);
+    assert_eq!(
+        data.sources.as_ref().unwrap()[0].root,
+        dir.path().display().to_string()
+    );
+    assert_eq!(data.sources.as_ref().unwrap()[1].root, "datasets/synthetic");
+}
+
+#[test]
+fn train_points_a_named_source_elsewhere_and_refuses_an_unknown_name() {
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/partnet.json");
+    let train = |spec: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_train"))
+            .args(["--config", config.to_str().unwrap(), "--source-root", spec])
+            .arg("--print-config")
+            .output()
+            .unwrap()
+    };
+    let moved = train("partnet=/data/partnet-mobility-full");
+    assert!(moved.status.success());
+    let printed: RunConfig = serde_json::from_slice(&moved.stdout).unwrap();
+    for data in [&printed.tokenizer_data, &printed.parts_data] {
+        let sources = data.sources.as_ref().unwrap();
+        let partnet = sources.iter().find(|s| s.name == "partnet").unwrap();
+        assert_eq!(partnet.root, "/data/partnet-mobility-full");
+    }
+    let unknown = train("nosuch=/x");
+    assert!(!unknown.status.success());
+    let err = String::from_utf8_lossy(&unknown.stderr);
+    assert!(err.contains("no data source named `nosuch`"), "{err}");
+}
