@@ -11,7 +11,8 @@ use artigraph::device::DeviceChoice;
 use artigraph::eval::evaluate::{ablation_iterations, evaluate_run};
 use artigraph::graph::pose_rng;
 use artigraph::train::run::{
-    RunConfig, ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
+    RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
+    ensure_tokenizer, save_run_config,
 };
 use artigraph::{Decomposer, Decomposition, PartCloud};
 
@@ -40,7 +41,14 @@ fn train(config: &RunConfig) -> artigraph::eval::metrics::DecompositionMetrics {
     let d = DeviceChoice::Ndarray.device();
     save_run_config(config).unwrap();
     ensure_data(&config.tokenizer_data, &config.generate).unwrap();
-    let (tokenizer, _) = ensure_tokenizer(config, &d, false).unwrap();
+    let (tokenizer, report) = ensure_tokenizer(config, &d, false).unwrap();
+    // The report measures reconstruction against the floor of its own validation objects, written with it.
+    let floor = report
+        .cd_l1_floor
+        .expect("a freshly trained tokenizer reports its floor");
+    assert!(floor > 0.0 && floor < report.cd_l1_centroid, "{report:?}");
+    let written = std::fs::read_to_string(config.run_dir().join("tokenizer/metrics.json")).unwrap();
+    assert!(written.contains("cd_l1_floor"), "{written}");
     let parts = ensure_part_embeddings(config, &tokenizer, &d).unwrap();
     ensure_gnn(config, &parts, &d, false).unwrap()
 }
@@ -81,6 +89,14 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     let metrics = train(&config);
     let d = DeviceChoice::Ndarray.device();
     let run = config.run_dir();
+
+    // One category: its row of the per-category metrics is the whole test split's, and it is written.
+    let (tokenizer, _) = ensure_tokenizer(&config, &d, false).unwrap();
+    let parts = ensure_part_embeddings(&config, &tokenizer, &d).unwrap();
+    let by_category = ensure_category_metrics(&config, &parts, &d).unwrap();
+    assert_eq!(by_category.len(), 1);
+    assert_eq!(json(&by_category[0].metrics), json(&metrics));
+    assert!(run.join("metrics_by_category.json").exists());
 
     // `eval --run` recomputes what `train` reported.
     let row = evaluate_run(&run, &d).unwrap();

@@ -98,8 +98,11 @@ fn run(args: Args) -> Result<()> {
     let coarse = report
         .cd_l1_coarse
         .map_or(String::new(), |c| format!("  coarse {c:.2}e-3"));
+    let floor = report
+        .cd_l1_floor
+        .map_or(String::new(), |f| format!("  floor {f:.2}e-3"));
     println!(
-        "tokenizer  cd_l1 {:.2}e-3{coarse}  centroid {:.2}e-3  kl {:.3}  tokens {}/{}  ({:.0} s)",
+        "tokenizer  cd_l1 {:.2}e-3{coarse}{floor}  centroid {:.2}e-3  kl {:.3}  tokens {}/{}  ({:.0} s)",
         report.cd_l1,
         report.cd_l1_centroid,
         report.kl,

@@ -150,6 +150,11 @@ pub struct TokenizerReport {
     /// decoder knows little of the groups' shapes and the folding cannot help. Absent in older reports.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cd_l1_coarse: Option<f64>,
+    /// The Chamfer floor of the validation objects (10⁻³): a second, independent capture of the same surfaces
+    /// scored against the first's groups, as `dataset chamfer-floor` computes it. What a decoder that knew each
+    /// surface exactly would score, so `cd_l1` is measured against it. Absent in older reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cd_l1_floor: Option<f64>,
     pub kl: f64,
     /// Distinct tokens chosen over the validation clouds, of `num_tokens`.
     pub tokens_used: usize,
@@ -305,6 +310,7 @@ pub fn evaluate_tokenizer(
         cd_l1: cd / n * 1e3,
         cd_l1_centroid: centroid / n * 1e3,
         cd_l1_coarse: Some(coarse / n * 1e3),
+        cd_l1_floor: None,
         kl: kl / n,
         tokens_used: used.len(),
         num_tokens: model.num_tokens(),

@@ -15,6 +15,7 @@ use super::gnn::{
 use crate::asset::synthetic::{Category, instance_id, write_dataset};
 use crate::asset::{load_object, object_dirs};
 use crate::atomic::write_atomic;
+use crate::cloud::{ChamferFloor, chamfer_floor};
 use crate::error::Error;
 use crate::eval::metrics::DecompositionMetrics;
 use crate::graph::NameTable;
@@ -22,6 +23,8 @@ use crate::graph::{DataSource, DatasetConfig, category_key};
 use crate::graph::{GraphDataset, SplitDatasets};
 use crate::model::dvae::DiscreteVae;
 use crate::model::pooling::PoolingConfig;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
 use std::sync::Arc;
 
 /// The run's copy of its name table.
@@ -215,7 +218,35 @@ pub fn ensure_tokenizer(
         train.items.len(),
         valid.items.len()
     );
-    pretrain_tokenizer(&dir, &train, &valid, &config.tokenizer, device, resume)
+    let (model, mut report) =
+        pretrain_tokenizer(&dir, &train, &valid, &config.tokenizer, device, resume)?;
+    report.cd_l1_floor = Some(validation_floor(config, &splits.valid)?);
+    let json = serde_json::to_string_pretty(&report).unwrap_or_default();
+    write_atomic(&dir.join(REPORT_FILE), json.as_bytes())?;
+    Ok((model, report))
+}
+
+/// The Chamfer floor (10⁻³) of the tokenizer's validation objects, as many poses of each as it has validation
+/// clouds, with the data's capture and the tokenizer's grouping.
+fn validation_floor(config: &RunConfig, valid: &GraphDataset) -> crate::Result<f64> {
+    let mut poses: std::collections::BTreeMap<&str, usize> = Default::default();
+    for sample in &valid.samples {
+        *poses.entry(sample.object_id.as_str()).or_default() += 1;
+    }
+    let data = &config.tokenizer_data;
+    let mut rng = StdRng::seed_from_u64(config.tokenizer.seed ^ 0xf100_u64);
+    let mut floor = ChamferFloor::default();
+    for (model, _) in data.load_sources()?.models {
+        for _ in 0..poses.get(model.object.id()).copied().unwrap_or(0) {
+            floor.add(chamfer_floor(
+                &model,
+                &data.capture,
+                &config.tokenizer.model.grouping,
+                &mut rng,
+            )?);
+        }
+    }
+    Ok(floor.resample / floor.groups.max(1) as f64 * 1e3)
 }
 
 /// Writes the run's `config.json`.
