@@ -198,7 +198,8 @@ pub fn dvae_train(
     let clouds = grouped_clouds(32, config);
     let input = grouped_tensors(&clouds, &device);
     let seconds = time_steps(repeats, config.init(&device), |m| {
-        m.loss(&input, &m.forward(&input, 1.0, false), 0.1).total
+        m.loss(&input, &m.forward(&input, 1.0, false), 0.1, None)
+            .total
     });
     BenchResult {
         case: match label {

@@ -307,19 +307,43 @@ fn a_few_optimiser_steps_lower_the_reconstruction_loss() {
     let recon = |model: &DiscreteVae| {
         let out = model.reconstruct(&input);
         model
-            .loss(&input, &out, 0.0)
+            .loss(&input, &out, 0.0, None)
             .cd_l1_fine
             .into_scalar::<f32>()
     };
     let before = recon(&model);
     for _ in 0..40 {
         let out = model.forward(&input, 1.0, false);
-        let loss = model.loss(&input, &out, 0.0).total;
+        let loss = model.loss(&input, &out, 0.0, None).total;
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         model = optim.step(3e-3, model, grads);
     }
     let after = recon(&model);
     assert!(after < 0.8 * before, "Chamfer-L1 {before} -> {after}");
+}
+
+#[test]
+fn the_entropy_term_is_each_groups_token_entropy_and_adds_only_when_weighted() {
+    let config = tiny();
+    let d = device();
+    let model: DiscreteVae = config.init(&d);
+    let input = grouped_tensors(&tiny_batch(&config, 2), &d);
+    let mut out = model.reconstruct(&input);
+    let [b, g, n] = out.logits.dims();
+    let scalar = |t: Tensor<1>| t.into_scalar::<f64>();
+    // Flat logits: every group's distribution is uniform, entropy ln N.
+    out.logits = Tensor::zeros([b, g, n], &d);
+    let flat = model.loss(&input, &out, 0.1, None);
+    assert!((scalar(flat.entropy.clone()) - (n as f64).ln()).abs() < 1e-4);
+    // Without a weight the total is Point-BERT's; with one, that plus weight times the entropy.
+    let weighted = model.loss(&input, &out, 0.1, Some(0.5));
+    let expected = scalar(flat.total) + 0.5 * scalar(flat.entropy);
+    assert!((scalar(weighted.total) - expected).abs() < 1e-5);
+    // One token far ahead in every group: entropy near 0.
+    let peaked = Tensor::<3>::zeros([b, g, n], &d)
+        .slice_assign([0..b, 0..g, 0..1], Tensor::full([b, g, 1], 50.0, &d));
+    out.logits = peaked;
+    assert!(scalar(model.loss(&input, &out, 0.1, None).entropy) < 1e-6);
 }
 
 #[test]

@@ -39,6 +39,10 @@ pub struct TokenizerTrainingConfig {
     /// The KL weight's final value, warmed up from 0 on a cosine (Point-BERT: 0.1).
     #[config(default = 0.1)]
     pub kl_weight: f64,
+    /// The weight of each group's token entropy in the loss, which keeps the distributions peaked while the KL
+    /// term spreads their mean over the codebook; absent, the loss is Point-BERT's.
+    #[config(default = "None")]
+    pub entropy_weight: Option<f64>,
     /// Train on hard one-hot samples with straight-through gradients, as inference uses them, instead of
     /// Point-BERT's soft samples.
     #[config(default = false)]
@@ -108,7 +112,7 @@ impl DiscreteVae {
         } else {
             self.reconstruct(&batch.input)
         };
-        let loss = self.loss(&batch.input, &output, batch.kl_weight);
+        let loss = self.loss(&batch.input, &output, batch.kl_weight, batch.entropy_weight);
         let [b, g, _] = output.logits.dims();
         TokenizerStepOutput {
             loss: loss.total,
@@ -231,18 +235,20 @@ pub fn pretrain_tokenizer(
         done_steps,
     ));
     device.seed(config.seed);
-    let loader_train = DataLoaderBuilder::new(TokenizerBatcher::train(
-        schedule.clone(),
-        config.straight_through,
-    ))
+    let loader_train = DataLoaderBuilder::new(
+        TokenizerBatcher::train(schedule.clone(), config.straight_through)
+            .with_entropy_weight(config.entropy_weight),
+    )
     .batch_size(config.batch_size)
     .shuffle(config.seed)
     .num_workers(1)
     .build(train.clone());
-    let loader_valid = DataLoaderBuilder::new(TokenizerBatcher::valid(schedule))
-        .batch_size(config.batch_size)
-        .num_workers(1)
-        .build(valid.clone());
+    let loader_valid = DataLoaderBuilder::new(
+        TokenizerBatcher::valid(schedule).with_entropy_weight(config.entropy_weight),
+    )
+    .batch_size(config.batch_size)
+    .num_workers(1)
+    .build(valid.clone());
 
     let training = SupervisedTraining::new(dir, loader_train, loader_valid)
         .metrics((
@@ -287,7 +293,7 @@ pub fn evaluate_tokenizer(
     for chunk in data.items.chunks(batch_size.max(1)) {
         let input = grouped_tensors(chunk, device);
         let output = model.reconstruct(&input);
-        let loss = model.loss(&input, &output, 0.0);
+        let loss = model.loss(&input, &output, 0.0, None);
         let [rows, _, _] = input.neighbourhoods.dims();
         let centres = Tensor::<3>::zeros([rows, 1, 3], device);
         let base = chamfer_l1(centres, input.neighbourhoods.clone()).mean();

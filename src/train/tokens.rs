@@ -137,6 +137,7 @@ pub struct TokenizerBatch {
     pub input: GroupedClouds,
     pub temperature: f64,
     pub kl_weight: f64,
+    pub entropy_weight: Option<f64>,
     /// One-hot samples with straight-through gradients.
     pub hard: bool,
 }
@@ -147,6 +148,7 @@ pub struct TokenizerBatcher {
     schedule: Arc<Schedule>,
     advance: bool,
     hard: bool,
+    entropy_weight: Option<f64>,
 }
 
 impl TokenizerBatcher {
@@ -155,6 +157,7 @@ impl TokenizerBatcher {
             schedule,
             advance: true,
             hard,
+            entropy_weight: None,
         }
     }
 
@@ -163,6 +166,15 @@ impl TokenizerBatcher {
             schedule,
             advance: false,
             hard: true,
+            entropy_weight: None,
+        }
+    }
+
+    /// The same batcher, with each group's token entropy weighted by `weight` in the loss.
+    pub fn with_entropy_weight(self, weight: Option<f64>) -> Self {
+        Self {
+            entropy_weight: weight,
+            ..self
         }
     }
 }
@@ -178,6 +190,7 @@ impl Batcher<GroupedCloud, TokenizerBatch> for TokenizerBatcher {
             input: grouped_tensors(&items, device),
             temperature,
             kl_weight,
+            entropy_weight: self.entropy_weight,
             hard: self.hard,
         }
     }

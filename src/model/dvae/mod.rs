@@ -135,6 +135,8 @@ pub struct DvaeLoss {
     pub cd_l1_coarse: Tensor<1>,
     /// [1]: KL(mean token distribution ‖ uniform).
     pub kl: Tensor<1>,
+    /// [1]: the mean entropy of each group's token distribution.
+    pub entropy: Tensor<1>,
 }
 
 impl DiscreteVae {
@@ -210,19 +212,34 @@ impl DiscreteVae {
 
     /// Chamfer-L1(coarse) + Chamfer-L1(fine) + `kl_weight` · KL(q̄ ‖ uniform), q̄ the token distribution averaged
     /// over a cloud's groups. (Point-BERT's `kl_div(log q̄, log u, log_target=True)` is the reverse direction,
-    /// KL(u ‖ q̄); both vanish exactly when q̄ is uniform.)
-    pub fn loss(&self, input: &GroupedClouds, output: &DvaeOutput, kl_weight: f64) -> DvaeLoss {
+    /// KL(u ‖ q̄); both vanish exactly when q̄ is uniform.) With `entropy_weight`, plus that weight times each
+    /// group's own entropy: a cloud has fewer groups than there are tokens, so the KL alone is met by flat
+    /// distributions whose argmax can fall on a few tokens; peaked ones must spread their argmax instead.
+    pub fn loss(
+        &self,
+        input: &GroupedClouds,
+        output: &DvaeOutput,
+        kl_weight: f64,
+        entropy_weight: Option<f64>,
+    ) -> DvaeLoss {
         let coarse = chamfer_l1(output.coarse.clone(), input.neighbourhoods.clone()).mean();
         let fine = chamfer_l1(output.fine.clone(), input.neighbourhoods.clone()).mean();
-        let [batch, _, n] = output.logits.dims();
-        let q_mean = softmax_last(output.logits.clone(), 1.0).mean_dim(1); // [batch, 1, N]
+        let [batch, g, n] = output.logits.dims();
+        let q = softmax_last(output.logits.clone(), 1.0); // [batch, G, N]
+        let q_mean = q.clone().mean_dim(1); // [batch, 1, N]
         let log_q_mean = q_mean.clone().clamp_min(1e-20).log();
         let kl = (q_mean * (log_q_mean + (n as f64).ln())).sum() / batch as f64;
+        let entropy = (q.clone() * q.clamp_min(1e-20).log()).sum().neg() / (batch * g) as f64;
+        let mut total = coarse.clone() + fine.clone() + kl.clone() * kl_weight;
+        if let Some(w) = entropy_weight {
+            total = total + entropy.clone() * w;
+        }
         DvaeLoss {
-            total: coarse.clone() + fine.clone() + kl.clone() * kl_weight,
+            total,
             cd_l1_fine: fine,
             cd_l1_coarse: coarse,
             kl,
+            entropy,
         }
     }
 
