@@ -40,8 +40,9 @@ pub struct TokenizerTrainingConfig {
     #[config(default = 0.1)]
     pub kl_weight: f64,
     /// The weight of each group's token entropy in the loss, which keeps the distributions peaked while the KL
-    /// term spreads their mean over the codebook; absent, the loss is Point-BERT's.
-    #[config(default = "None")]
+    /// term spreads their mean over the codebook (without it the default used 15 of 256 tokens, with 0.01 177);
+    /// `null` is Point-BERT's loss.
+    #[config(default = "Some(0.01)")]
     pub entropy_weight: Option<f64>,
     /// Train on hard one-hot samples with straight-through gradients, as inference uses them, instead of
     /// Point-BERT's soft samples.
