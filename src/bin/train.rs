@@ -138,16 +138,7 @@ fn run(args: Args) -> Result<()> {
     );
     let categories = ensure_category_metrics(&config, &parts, &device)?;
     if categories.len() > 1 {
-        let rows: Vec<ReportRow> = categories
-            .into_iter()
-            .map(|c| ReportRow {
-                label: c.category,
-                group: None,
-                objects: c.objects,
-                samples: c.samples,
-                metrics: c.metrics,
-            })
-            .collect();
+        let rows: Vec<ReportRow> = categories.into_iter().map(ReportRow::from).collect();
         println!(
             "\ntest split by category:\n\n{}",
             table1_markdown("category", &rows)

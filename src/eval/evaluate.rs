@@ -117,13 +117,7 @@ pub fn evaluate_data(
     rows.extend(
         category_metrics(&gnn, &all, table, device)
             .into_iter()
-            .map(|c| ReportRow {
-                label: c.category,
-                group: None,
-                objects: c.objects,
-                samples: c.samples,
-                metrics: c.metrics,
-            }),
+            .map(ReportRow::from),
     );
     Ok(DataEvaluation { rows, skipped })
 }

@@ -25,6 +25,18 @@ fn figure(v: f64, digits: usize) -> String {
     }
 }
 
+impl From<crate::train::run::CategoryMetrics> for ReportRow {
+    fn from(c: crate::train::run::CategoryMetrics) -> Self {
+        Self {
+            label: c.category,
+            group: None,
+            objects: c.objects,
+            samples: c.samples,
+            metrics: c.metrics,
+        }
+    }
+}
+
 /// The paper's Table 1 columns, then edge F1 and tree accuracy.
 pub fn table1_markdown(first_column: &str, rows: &[ReportRow]) -> String {
     let mut out = format!(
