@@ -159,14 +159,14 @@ impl DatasetConfig {
             }
         }
         if models.is_empty() {
-            let sources: Vec<String> = self
-                .effective_sources()
+            let sources = self.effective_sources();
+            let listed: Vec<String> = sources
                 .iter()
                 .map(|s| format!("{} {:?}", s.root, s.categories))
                 .collect();
             return Err(crate::Error::Invalid {
-                path: std::path::PathBuf::from(&self.root),
-                problem: format!("no usable object in {}", sources.join(", ")),
+                path: std::path::PathBuf::from(&sources[0].root),
+                problem: format!("no usable object in {}", listed.join(", ")),
             });
         }
         Ok(LoadedModels { models, skipped })
