@@ -7,10 +7,9 @@ use burn::prelude::*;
 
 use super::prepared::{gnn_for_iterations, prepare};
 use super::report::ReportRow;
-use crate::asset::{load_geometry, load_object, object_dirs};
-use crate::cloud::SurfaceModel;
+use crate::asset::object_dirs;
 use crate::error::Error;
-use crate::graph::{GraphDataset, GraphSample};
+use crate::graph::{DataSource, GraphDataset, distinct_objects};
 use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
 use crate::train::gnn::{PartDataset, evaluate_gnn};
@@ -49,13 +48,6 @@ fn count_objects(data: &GraphDataset) -> usize {
     distinct_objects(data.samples.iter())
 }
 
-fn distinct_objects<'a>(samples: impl Iterator<Item = &'a GraphSample>) -> usize {
-    let mut ids: Vec<&str> = samples.map(|s| s.object_id.as_str()).collect();
-    ids.sort_unstable();
-    ids.dedup();
-    ids.len()
-}
-
 /// Evaluates a run on every object of `data` (any category), `poses` joint states each. Objects that cannot be
 /// loaded or sampled, or whose part names the run's name table lacks, are skipped and listed with the reason.
 pub fn evaluate_data(
@@ -71,37 +63,18 @@ pub fn evaluate_data(
         names: table,
     } = TrainedRun::load(run_dir, device)?;
     let features = features_of(&config, &config.gnn)?;
-    let mut skipped = Vec::new();
-    let mut samples = GraphDataset::default();
-    let dirs = object_dirs(data)?;
-    if dirs.is_empty() {
+    if object_dirs(data)?.is_empty() {
         return Err(Error::Invalid {
             path: data.to_path_buf(),
             problem: "no object folders (each needs a mobility.urdf)".into(),
         });
     }
-    for dir in dirs {
-        let model = load_object(&dir).and_then(|object| {
-            let meshes = load_geometry(&object)?;
-            SurfaceModel::new(object, meshes)
-        });
-        let built = model.and_then(|m| {
-            GraphDataset::build(
-                &[&m],
-                poses,
-                &config.parts_data.capture,
-                config.parts_data.seed,
-                &table,
-            )
-        });
-        match built {
-            Ok(d) => samples.samples.extend(d.samples),
-            Err(e) => skipped.push(SkippedObject {
-                path: dir,
-                reason: e.to_string(),
-            }),
-        }
-    }
+    let (kept, skipped) = DataSource::new(data.display().to_string())
+        .load(poses)?
+        .sample(&config.parts_data.capture, config.parts_data.seed, &table);
+    let samples = GraphDataset {
+        samples: kept.into_iter().flat_map(|(_, s)| s).collect(),
+    };
     let grouped = group_dataset(&samples, &config.tokenizer.model, config.tokenizer.seed).items;
     let pooling = config.pooling.init();
     let psi = encode_parts(&tokenizer, &pooling, &grouped, 16, device, String::new());

@@ -64,6 +64,32 @@ impl DataSource {
     pub fn with_synthetic(self, synthetic: bool) -> Self {
         Self { synthetic, ..self }
     }
+
+    /// Loads every object of `root` in the selected categories, sorted by folder name, each with this source's
+    /// poses (`default_poses` when it sets none). An object that does not load is skipped and listed with the
+    /// reason; only a folder that cannot be read is an error.
+    pub fn load(&self, default_poses: usize) -> crate::Result<LoadedModels> {
+        let poses = self.poses_per_instance.unwrap_or(default_poses);
+        let (mut models, mut skipped) = (Vec::new(), Vec::new());
+        for dir in object_dirs(std::path::Path::new(&self.root))? {
+            let loaded = load_object(&dir).and_then(|object| {
+                if !category_selected(object.category(), &self.categories) {
+                    return Ok(None);
+                }
+                let meshes = load_geometry(&object)?;
+                SurfaceModel::new(object, meshes).map(Some)
+            });
+            match loaded {
+                Ok(Some(model)) => models.push((model, poses)),
+                Ok(None) => {}
+                Err(e) => skipped.push(SkippedObject {
+                    path: dir,
+                    reason: e.to_string(),
+                }),
+            }
+        }
+        Ok(LoadedModels { models, skipped })
+    }
 }
 
 /// An object of a data folder that could not be used, and why.
@@ -108,6 +134,38 @@ pub struct LoadedModels {
     pub skipped: Vec<SkippedObject>,
 }
 
+impl LoadedModels {
+    /// Every object's samples, in object order. An object of which some pose gives no sample (a part name the
+    /// table lacks, a capture that fails) joins the skipped ones, named by its folder, with that pose's error.
+    pub fn sample(
+        self,
+        capture: &CaptureConfig,
+        seed: u64,
+        table: &NameTable,
+    ) -> (Vec<(SurfaceModel, Vec<GraphSample>)>, Vec<SkippedObject>) {
+        let Self {
+            models,
+            mut skipped,
+        } = self;
+        let each: Vec<(&SurfaceModel, usize)> = models.iter().map(|(m, k)| (m, *k)).collect();
+        let (samples, failed) = GraphDataset::build_each(&each, capture, seed, table);
+        let mut kept = Vec::new();
+        for (((model, _), samples), failure) in models.into_iter().zip(samples).zip(failed) {
+            match failure {
+                Some(e) => {
+                    let source = model.object.source();
+                    skipped.push(SkippedObject {
+                        path: source.parent().unwrap_or(source).to_path_buf(),
+                        reason: e.to_string(),
+                    });
+                }
+                None => kept.push((model, samples)),
+            }
+        }
+        (kept, skipped)
+    }
+}
+
 impl DatasetConfig {
     /// The folders the data comes from: `sources`, or the one source `root` with `categories`, which the
     /// generator fills.
@@ -137,29 +195,14 @@ impl DatasetConfig {
     /// object that does not load is skipped and listed with the reason; a source that cannot be read at all, or
     /// a config that yields no object, is an error.
     pub fn load_sources(&self) -> crate::Result<LoadedModels> {
+        let sources = self.effective_sources();
         let (mut models, mut skipped) = (Vec::new(), Vec::new());
-        for source in self.effective_sources() {
-            let poses = source.poses_per_instance.unwrap_or(self.poses_per_instance);
-            for dir in object_dirs(std::path::Path::new(&source.root))? {
-                let loaded = load_object(&dir).and_then(|object| {
-                    if !category_selected(object.category(), &source.categories) {
-                        return Ok(None);
-                    }
-                    let meshes = load_geometry(&object)?;
-                    SurfaceModel::new(object, meshes).map(Some)
-                });
-                match loaded {
-                    Ok(Some(model)) => models.push((model, poses)),
-                    Ok(None) => {}
-                    Err(e) => skipped.push(SkippedObject {
-                        path: dir,
-                        reason: e.to_string(),
-                    }),
-                }
-            }
+        for source in &sources {
+            let loaded = source.load(self.poses_per_instance)?;
+            models.extend(loaded.models);
+            skipped.extend(loaded.skipped);
         }
         if models.is_empty() {
-            let sources = self.effective_sources();
             let listed: Vec<String> = sources
                 .iter()
                 .map(|s| format!("{} {:?}", s.root, s.categories))
@@ -192,22 +235,9 @@ impl DatasetConfig {
     /// objects that remain.
     pub fn build_reporting(&self) -> crate::Result<(SplitDatasets, Vec<SkippedObject>)> {
         let table = NameTable::load(std::path::Path::new(&self.name_table))?;
-        let LoadedModels {
-            models,
-            mut skipped,
-        } = self.load_sources()?;
-        let all: Vec<(&SurfaceModel, usize)> = models.iter().map(|(m, k)| (m, *k)).collect();
-        let (samples, failed) = GraphDataset::build_each(&all, &self.capture, self.seed, &table);
-        let mut kept = Vec::new();
-        for ((model, _), (samples, failure)) in models.iter().zip(samples.into_iter().zip(failed)) {
-            match failure {
-                Some(reason) => skipped.push(SkippedObject {
-                    path: model.object.source().to_path_buf(),
-                    reason,
-                }),
-                None => kept.push((model, samples)),
-            }
-        }
+        let (kept, skipped) = self
+            .load_sources()?
+            .sample(&self.capture, self.seed, &table);
         let instances: Vec<(String, String)> = kept
             .iter()
             .map(|(m, _)| (m.object.id().to_string(), m.object.category().to_string()))
@@ -335,7 +365,7 @@ pub struct GraphDataset {
 impl GraphDataset {
     /// K samples per model: joint states drawn uniformly within limits, one labeled cloud each. The work is
     /// spread over the machine's cores; every sample has its own seeded generator, so the result does not depend
-    /// on the thread count.
+    /// on the thread count. The first failure, in model and pose order, is the error.
     pub fn build(
         models: &[&SurfaceModel],
         poses_per_instance: usize,
@@ -343,30 +373,25 @@ impl GraphDataset {
         seed: u64,
         table: &NameTable,
     ) -> crate::Result<Self> {
-        let jobs: Vec<(usize, usize)> = (0..models.len())
-            .flat_map(|m| (0..poses_per_instance).map(move |p| (m, p)))
-            .collect();
-        let progress = bar(jobs.len() as u64, "graph samples");
-        let samples = crate::parallel::try_map(&jobs, |&(m, pose)| {
-            let sample = sample_of(models[m], pose, capture, seed, table);
-            progress.inc(1);
-            sample
-        })?;
-        progress.finish_and_clear();
-        Ok(Self { samples })
+        let each: Vec<(&SurfaceModel, usize)> =
+            models.iter().map(|&m| (m, poses_per_instance)).collect();
+        let (samples, failed) = Self::build_each(&each, capture, seed, table);
+        if let Some(e) = failed.into_iter().flatten().next() {
+            return Err(e);
+        }
+        Ok(Self {
+            samples: samples.into_iter().flatten().collect(),
+        })
     }
-}
 
-impl GraphDataset {
-    /// Each model's samples, K of its own per model, or the first error among them: [`build`](Self::build) for
-    /// objects of which some may fail, where one failure leaves out that object alone. Samples are as `build`
-    /// makes them, so the same models give the same samples either way.
+    /// Each model's samples, K of its own per model, and each model's first error: for objects of which some
+    /// may fail, where one failure leaves out that object alone.
     pub fn build_each(
         models: &[(&SurfaceModel, usize)],
         capture: &CaptureConfig,
         seed: u64,
         table: &NameTable,
-    ) -> (Vec<Vec<GraphSample>>, Vec<Option<String>>) {
+    ) -> (Vec<Vec<GraphSample>>, Vec<Option<crate::Error>>) {
         let jobs: Vec<(usize, usize)> = (0..models.len())
             .flat_map(|m| (0..models[m].1).map(move |p| (m, p)))
             .collect();
@@ -378,17 +403,25 @@ impl GraphDataset {
         });
         progress.finish_and_clear();
         let mut samples: Vec<Vec<GraphSample>> = vec![Vec::new(); models.len()];
-        let mut failed: Vec<Option<String>> = vec![None; models.len()];
+        let mut failed: Vec<Option<crate::Error>> = (0..models.len()).map(|_| None).collect();
         for (&(m, _), result) in jobs.iter().zip(results) {
             match result {
                 Ok(sample) => samples[m].push(sample),
                 Err(e) => {
-                    failed[m].get_or_insert_with(|| e.to_string());
+                    failed[m].get_or_insert(e);
                 }
             }
         }
         (samples, failed)
     }
+}
+
+/// How many distinct objects `samples` come from.
+pub fn distinct_objects<'a>(samples: impl Iterator<Item = &'a GraphSample>) -> usize {
+    let mut ids: Vec<&str> = samples.map(|s| s.object_id.as_str()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.len()
 }
 
 /// Pose `pose` of `model`: a joint state drawn within limits and one labeled cloud, from the pose's own seeded

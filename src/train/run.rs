@@ -19,7 +19,7 @@ use crate::cloud::{ChamferFloor, chamfer_floor};
 use crate::error::Error;
 use crate::eval::metrics::DecompositionMetrics;
 use crate::graph::NameTable;
-use crate::graph::{DataSource, DatasetConfig, category_key};
+use crate::graph::{DataSource, DatasetConfig, category_key, distinct_objects};
 use crate::graph::{GraphDataset, SplitDatasets};
 use crate::model::dvae::DiscreteVae;
 use crate::model::pooling::PoolingConfig;
@@ -348,12 +348,9 @@ pub fn category_metrics(
                 .filter(|i| i.sample.category == category)
                 .cloned()
                 .collect();
-            let mut ids: Vec<&str> = items.iter().map(|i| i.sample.object_id.as_str()).collect();
-            ids.sort_unstable();
-            ids.dedup();
             CategoryMetrics {
                 category: category.to_string(),
-                objects: ids.len(),
+                objects: distinct_objects(items.iter().map(|i| &i.sample)),
                 samples: items.len(),
                 metrics: evaluate_gnn(model, &PartDataset { items }, table.clone(), device),
             }
