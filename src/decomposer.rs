@@ -31,9 +31,11 @@ use burn::tensor::activation::{sigmoid, softmax};
 use crate::cloud::{PAIR_GEOMETRY_DIM, normalize_cloud, part_seeded_fps};
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
+use crate::eval::metrics::JointAxis;
 use crate::graph::{JointType, NameTable, candidate_pairs};
 use crate::model::dvae::{DiscreteVae, OutputRows};
 use crate::model::edge_update::{CONF, STATE, TYPE};
+use crate::model::joint_axis::JOINT_AXIS_DIM;
 use crate::model::mpnn::Mpnn;
 use crate::model::pooling::ChamferPooling;
 use crate::train::gnn::{Features, GnnTrainingConfig, cloud_features};
@@ -86,8 +88,15 @@ pub struct Joint {
     pub type_probability: f32,
     /// State within the range of motion, in [0, 1].
     pub state: f32,
-    /// The state in radians (revolute) or object units (prismatic), when the range was given.
+    /// The range in radians (revolute) or object units (prismatic): the declared one, or else [0, the predicted
+    /// span] from the closed configuration, when the model has the joint axis head.
+    pub range: Option<[f32; 2]>,
+    /// The state in radians or object units within `range`.
     pub value: Option<f32>,
+    /// The joint's unit axis in the input cloud's frame, from the joint axis head.
+    pub axis: Option<[f32; 3]>,
+    /// A point on a revolute joint's axis, in the input cloud's frame and units.
+    pub pivot: Option<[f32; 3]>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -148,6 +157,23 @@ impl Decomposer {
         self.config.gnn = gnn.clone();
         self.mpnn = mpnn;
         self
+    }
+
+    /// The same run naming parts from another table (a user's own vocabulary, embedded with the same sentence
+    /// encoder). A table of another dimension than the model's language head is an error naming it.
+    pub fn with_names(mut self, names: NameTable) -> Result<Self> {
+        let wanted = self.config.gnn.model.lang_dim;
+        if names.dim() != wanted {
+            return Err(Error::Invalid {
+                path: names.path().to_path_buf(),
+                problem: format!(
+                    "its embeddings have {} dimensions; the model predicts {wanted} (all-MiniLM-L6-v2)",
+                    names.dim()
+                ),
+            });
+        }
+        self.names = names;
+        Ok(self)
     }
 
     pub fn config(&self) -> &RunConfig {
@@ -217,12 +243,14 @@ impl Decomposer {
             (cloud.points.clone(), dense)
         };
         let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(f64::from)).collect();
-        let (points, _, _) = normalize_cloud(&wide)
+        let (points, centre, scale) = normalize_cloud(&wide)
             .ok_or_else(|| invalid("the cloud has no extent: all points coincide".into()))?;
         Ok(PreparedCloud {
             points,
             labels,
             part_labels,
+            centre,
+            scale,
         })
     }
 
@@ -287,11 +315,21 @@ impl Decomposer {
             pair_tensor,
         );
         let chi = out.chi;
+        let joint_axis = out
+            .joint_axis
+            .map(|t| {
+                host(t)
+                    .chunks(JOINT_AXIS_DIM)
+                    .map(JointAxis::from_row)
+                    .collect()
+            })
+            .unwrap_or_default();
         Ok(Prediction {
             lang: host(out.lang),
             confidence: host(sigmoid(chi.clone().narrow(1, CONF, 1))),
             type_probs: host(softmax(chi.clone().narrow(1, TYPE.start, 2), 1)),
             states: host(chi.narrow(1, STATE.start, 2)),
+            joint_axis,
             pairs,
         })
     }
@@ -327,7 +365,12 @@ impl Decomposer {
                 continue;
             };
             let e = crate::graph::pair_index(num_parts, parent, child);
-            joints.push(prediction.joint(e, part_labels[parent], part_labels[child], cloud));
+            joints.push(prediction.joint(
+                e,
+                [part_labels[parent], part_labels[child]],
+                cloud,
+                input,
+            ));
         }
         Decomposition {
             parts,
@@ -345,6 +388,9 @@ pub struct PreparedCloud {
     pub labels: Vec<u32>,
     /// The input's labels, in increasing order.
     pub part_labels: Vec<u32>,
+    /// The input-frame centre and the input units per cloud unit: an input point is `centre + scale · p`.
+    pub centre: [f64; 3],
+    pub scale: f64,
 }
 
 impl PreparedCloud {
@@ -362,13 +408,22 @@ pub struct Prediction {
     pub confidence: Vec<f32>,
     pub type_probs: Vec<f32>,
     pub states: Vec<f32>,
+    /// Per pair, the joint axis head's answer in the normalised cloud's frame; empty without the head.
+    pub joint_axis: Vec<JointAxis>,
     pub pairs: Vec<[u32; 2]>,
 }
 
 impl Prediction {
     /// Pair `e`, from `parent` to `child` (input labels), as a joint: its more probable type, that type's state,
-    /// and the state as a value where `cloud` gives the joint's range.
-    fn joint(&self, e: usize, parent: u32, child: u32, cloud: &PartCloud) -> Joint {
+    /// its axis and pivot carried back to the input's frame, and the state as a value within the range `cloud`
+    /// declares or else the predicted one.
+    fn joint(
+        &self,
+        e: usize,
+        [parent, child]: [u32; 2],
+        cloud: &PartCloud,
+        input: &PreparedCloud,
+    ) -> Joint {
         let [p, r] = [self.type_probs[2 * e], self.type_probs[2 * e + 1]];
         let (joint_type, type_probability) = if r > p {
             (JointType::Revolute, r)
@@ -376,11 +431,24 @@ impl Prediction {
             (JointType::Prismatic, p)
         };
         let state = self.states[2 * e + joint_type as usize];
-        let value = cloud
+        let head = self.joint_axis.get(e);
+        let scale = input.scale as f32;
+        let declared = cloud
             .ranges
             .iter()
             .find(|(a, b, _)| *a == parent && *b == child)
-            .map(|(_, _, [lower, upper])| lower + state * (upper - lower));
+            .map(|(_, _, range)| *range);
+        let predicted = head.map(|h| {
+            let span = h.span.max(0.0);
+            match joint_type {
+                JointType::Revolute => [0.0, span],
+                JointType::Prismatic => [0.0, span * scale],
+            }
+        });
+        let range = declared.or(predicted);
+        let pivot = head.filter(|_| joint_type == JointType::Revolute).map(|h| {
+            std::array::from_fn(|a| (input.centre[a] + input.scale * h.pivot[a] as f64) as f32)
+        });
         Joint {
             parent,
             child,
@@ -388,7 +456,10 @@ impl Prediction {
             joint_type,
             type_probability,
             state,
-            value,
+            range,
+            value: range.map(|[lower, upper]| lower + state * (upper - lower)),
+            axis: head.map(|h| h.axis),
+            pivot,
         }
     }
 }

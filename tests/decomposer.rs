@@ -138,8 +138,9 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     assert!(err.contains("gnn.bpk"), "{err}");
 }
 
-/// Every part but the root has exactly one parent, every figure is in its range, and only the joint whose range
-/// was declared (the first two labels) has a value.
+/// Every part but the root has exactly one parent, every figure is in its range, the joint whose range was
+/// declared (the first two labels) has its value within it, and every joint has a unit axis and, when revolute,
+/// a pivot from the joint axis head.
 fn assert_spanning_tree(result: &Decomposition, labels: &[u32]) {
     assert_eq!(result.joints.len(), labels.len() - 1);
     let root = result.root.unwrap();
@@ -148,10 +149,22 @@ fn assert_spanning_tree(result: &Decomposition, labels: &[u32]) {
         assert!((0.0..=1.0).contains(&j.state) && (0.0..=1.0).contains(&j.confidence));
         assert!((0.5..=1.0).contains(&j.type_probability));
         let declared = j.parent == labels[0] && j.child == labels[1];
-        assert_eq!(j.value.is_some(), declared);
-        if let Some(v) = j.value {
+        let v = j
+            .value
+            .expect("the head predicts a range where none is declared");
+        if declared {
+            assert_eq!(j.range, Some([0.0, 0.5]));
             assert!((v - 0.5 * j.state).abs() < 1e-6);
         }
+        let axis = j.axis.unwrap();
+        assert!(
+            (axis.iter().map(|a| a * a).sum::<f32>() - 1.0).abs() < 1e-4,
+            "{axis:?}"
+        );
+        assert_eq!(
+            j.pivot.is_some(),
+            j.joint_type == artigraph::graph::JointType::Revolute
+        );
     }
 }
 

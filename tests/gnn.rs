@@ -144,6 +144,7 @@ fn the_live_batch_figures_match_the_reported_metrics() {
                 conf_logit: rows.chunks(5).map(|r| r[0]).collect(),
                 type_logits: rows.chunks(5).map(|r| [r[1], r[2]]).collect(),
                 states: rows.chunks(5).map(|r| [r[3], r[4]]).collect(),
+                joint_axis: Vec::new(),
             },
             &table,
         );

@@ -4,7 +4,7 @@ mod common;
 
 use artigraph::asset::synthetic::Category;
 use artigraph::cloud::{CaptureConfig, sample_state};
-use artigraph::eval::metrics::{MetricsAccumulator, ObjectPrediction};
+use artigraph::eval::metrics::{JointAxis, MetricsAccumulator, ObjectPrediction};
 use artigraph::graph::{EdgeTarget, GraphSample, JointType, pair_index, pose_rng};
 
 fn sample(category: Category, index: usize) -> GraphSample {
@@ -43,6 +43,24 @@ fn perfect(s: &GraphSample, table: &artigraph::graph::NameTable) -> ObjectPredic
             .iter()
             .map(|e| [e.state.unwrap_or(0.0); 2])
             .collect(),
+        joint_axis: s
+            .edges
+            .iter()
+            .map(|e| {
+                let a = e.axis.unwrap_or([0.0, 0.0, 1.0]);
+                let p = e.pivot.unwrap_or([0.0; 3]);
+                // The axis with its sign flipped, and the pivot slid along the axis: neither is an error.
+                JointAxis::from_row(&[
+                    -a[0],
+                    -a[1],
+                    -a[2],
+                    p[0] + 0.3 * a[0],
+                    p[1] + 0.3 * a[1],
+                    p[2] + 0.3 * a[2],
+                    1.0,
+                ])
+            })
+            .collect(),
     }
 }
 
@@ -67,6 +85,50 @@ fn a_perfect_prediction_scores_perfectly() {
         m.rev_err_deg.abs() < 1e-4 && m.pris_err_cm.abs() < 1e-4,
         "{m:?}"
     );
+    assert!(
+        m.axis_err_deg.unwrap() < 0.05 && m.pivot_err_cm.unwrap() < 1e-3,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn a_turned_axis_and_a_moved_pivot_give_their_angle_and_distance() {
+    let table = common::name_table();
+    let s = sample(Category::Door, 0);
+    let mut p = perfect(&s, &table);
+    let scale = s.scale as f64;
+    for (e, target) in s.edges.iter().enumerate() {
+        let (Some(a), Some(pivot)) = (target.axis, target.pivot) else {
+            continue;
+        };
+        // A unit vector perpendicular to the axis.
+        let other = if a[0].abs() < 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let dot: f32 = (0..3).map(|k| a[k] * other[k]).sum();
+        let mut n: [f32; 3] = std::array::from_fn(|k| other[k] - dot * a[k]);
+        let len = n.iter().map(|v| v * v).sum::<f32>().sqrt();
+        n.iter_mut().for_each(|v| *v /= len);
+        // 30° off the axis, and the pivot 5 cm (in object units) off the line.
+        let (c, sn) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+        let offset = (0.05 / scale) as f32;
+        p.joint_axis[e] = JointAxis::from_row(&[
+            c * a[0] + sn * n[0],
+            c * a[1] + sn * n[1],
+            c * a[2] + sn * n[2],
+            pivot[0] + offset * n[0],
+            pivot[1] + offset * n[1],
+            pivot[2] + offset * n[2],
+            1.0,
+        ]);
+    }
+    let mut acc = MetricsAccumulator::default();
+    acc.add(&s, &p, &table);
+    let m = acc.summary();
+    assert!((m.axis_err_deg.unwrap() - 30.0).abs() < 0.01, "{m:?}");
+    assert!((m.pivot_err_cm.unwrap() - 5.0).abs() < 0.01, "{m:?}");
 }
 
 #[test]

@@ -3,7 +3,7 @@
 use artigraph::device::DeviceChoice;
 use artigraph::model::edge_update::EdgeUpdateConfig;
 use artigraph::model::gine::GineConvConfig;
-use artigraph::model::loss::{LossTargets, LossWeights, decomposition_loss};
+use artigraph::model::loss::{AxisTargets, LossTargets, LossWeights, decomposition_loss};
 use burn::prelude::*;
 
 fn device() -> Device {
@@ -38,6 +38,7 @@ fn targets() -> LossTargets {
         type_mask: t1(&[1.0, 0.0]),
         state: t1(&[0.5, 0.0]),
         state_mask: t1(&[1.0, 0.0]),
+        joint_axis: None,
     }
 }
 
@@ -53,6 +54,7 @@ fn each_loss_term_matches_a_hand_computed_value() {
     let loss = decomposition_loss(
         lang,
         chi([3f32.ln(), 0.0, 0.0, 0.0, 0.0]),
+        None,
         &targets(),
         &LossWeights::new(),
     );
@@ -75,12 +77,14 @@ fn masked_pairs_contribute_nothing_and_empty_masks_give_zero() {
     let a = decomposition_loss(
         lang.clone(),
         chi([0.0, 0.0, 0.0, 0.0, 0.0]),
+        None,
         &targets(),
         &LossWeights::new(),
     );
     let b = decomposition_loss(
         lang.clone(),
         chi([0.0, 9.0, -9.0, 0.9, 0.1]),
+        None,
         &targets(),
         &LossWeights::new(),
     );
@@ -90,7 +94,7 @@ fn masked_pairs_contribute_nothing_and_empty_masks_give_zero() {
     let mut none = targets();
     none.type_mask = t1(&[0.0, 0.0]);
     none.state_mask = t1(&[0.0, 0.0]);
-    let c = decomposition_loss(lang, chi([0.0; 5]), &none, &LossWeights::new());
+    let c = decomposition_loss(lang, chi([0.0; 5]), None, &none, &LossWeights::new());
     assert_eq!(scalar(c.joint_type), 0.0);
     assert_eq!(scalar(c.state), 0.0);
     assert!(scalar(c.total).is_finite());
@@ -104,8 +108,61 @@ fn the_weights_scale_their_terms() {
         .with_conf(0.0)
         .with_joint_type(0.0)
         .with_state(2.0);
-    let loss = decomposition_loss(lang, chi([0.0; 5]), &targets(), &weights);
+    let loss = decomposition_loss(lang, chi([0.0; 5]), None, &targets(), &weights);
     assert!((scalar(loss.total) - 0.08).abs() < 1e-5);
+}
+
+/// Pair 0's axis head row: the axis flipped and doubled, the pivot 1 off the z axis line and slid along it,
+/// the span 2 against 1.5. Pair 1's row is masked out.
+fn axis_case() -> (Tensor<2>, LossTargets) {
+    let mut targets = targets();
+    targets.joint_axis = Some(AxisTargets {
+        axis: t2(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], 3),
+        pivot: t2(&[0.0; 6], 3),
+        pivot_mask: t1(&[1.0, 0.0]),
+        span: t1(&[1.5, 0.0]),
+    });
+    let output = t2(
+        &[
+            0.0, 0.0, -2.0, 1.0, 0.0, 5.0, 2.0, 1.0, 1.0, 1.0, 9.0, 9.0, 9.0, 9.0,
+        ],
+        7,
+    );
+    (output, targets)
+}
+
+#[test]
+fn the_axis_terms_are_sign_agnostic_and_measure_distance_to_the_line() {
+    let lang = t2(&[0.0, 0.0, 3.0, 4.0], 2);
+    let (output, targets) = axis_case();
+    let loss = decomposition_loss(
+        lang.clone(),
+        chi([0.0; 5]),
+        Some(output.clone()),
+        &targets,
+        &LossWeights::new(),
+    );
+    assert!(scalar(loss.axis.clone()).abs() < 1e-6);
+    assert!((scalar(loss.pivot.clone()) - 1.0).abs() < 1e-5);
+    assert!((scalar(loss.span.clone()) - 0.25).abs() < 1e-5);
+    // Weighted 0, the terms are left out and the total is the paper's loss to the bit.
+    let paper = decomposition_loss(
+        lang.clone(),
+        chi([0.0; 5]),
+        None,
+        &targets,
+        &LossWeights::new(),
+    );
+    let silent = LossWeights::new()
+        .with_axis(Some(0.0))
+        .with_pivot(Some(0.0))
+        .with_span(Some(0.0));
+    let without = decomposition_loss(lang, chi([0.0; 5]), Some(output), &targets, &silent);
+    assert_eq!(
+        scalar(without.total).to_bits(),
+        scalar(paper.total.clone()).to_bits()
+    );
+    assert!((scalar(loss.total) - scalar(paper.total) - 1.25).abs() < 1e-4);
 }
 
 #[test]
@@ -193,6 +250,44 @@ fn a_tiny_decomposer_overfits_two_graphs() {
         type_mask: f1(vec![1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
         state: f1(vec![0.3, 0.8, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0]),
         state_mask: f1(vec![1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+        joint_axis: Some(AxisTargets {
+            axis: Tensor::from_data(
+                TensorData::new(
+                    [
+                        [1.0f32, 0.0, 0.0],
+                        [0.0, 0.0, 1.0],
+                        [0.0; 3],
+                        [0.0; 3],
+                        [0.0; 3],
+                        [0.0; 3],
+                        [0.0, 1.0, 0.0],
+                        [0.0; 3],
+                    ]
+                    .concat(),
+                    [8, 3],
+                ),
+                &d,
+            ),
+            pivot: Tensor::from_data(
+                TensorData::new(
+                    [
+                        [0.0f32; 3],
+                        [0.5, 0.2, 0.0],
+                        [0.0; 3],
+                        [0.0; 3],
+                        [0.0; 3],
+                        [0.0; 3],
+                        [-0.3, 0.0, 0.4],
+                        [0.0; 3],
+                    ]
+                    .concat(),
+                    [8, 3],
+                ),
+                &d,
+            ),
+            pivot_mask: f1(vec![0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+            span: f1(vec![0.4, 1.5, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0]),
+        }),
     };
     let mut model = MpnnConfig::new()
         .with_input_dim(8)
@@ -206,7 +301,7 @@ fn a_tiny_decomposer_overfits_two_graphs() {
     let weights = LossWeights::new();
     let loss_of = |m: &artigraph::model::mpnn::Mpnn| {
         let out = m.forward(psi.clone(), edge_index.clone());
-        decomposition_loss(out.lang, out.chi, &targets, &weights)
+        decomposition_loss(out.lang, out.chi, out.joint_axis, &targets, &weights)
     };
     let first = loss_of(&model).total.into_scalar::<f32>();
     for _ in 0..150 {

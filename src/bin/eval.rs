@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use anyhow::Result;
 use artigraph::atomic::write_atomic;
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
-use artigraph::eval::evaluate::{ablation_iterations, evaluate_data, evaluate_run};
+use artigraph::eval::evaluate::{
+    ablation_iterations, evaluate_data, evaluate_run, evaluate_run_heading,
+};
 use artigraph::eval::report::{rows_json, table1_markdown};
 use artigraph::eval::table3::{Table3Config, ablation_categories, table3_markdown};
 use artigraph::train::run::RunConfig;
@@ -20,6 +22,15 @@ enum Ablation {
     /// Table 3: per group of the paper's Appendix C, our model (trained per category) beside A-SDF on the same
     /// test poses, with both methods' inference times.
     Categories,
+}
+
+/// The heading each evaluated cloud is seen at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Yaw {
+    /// The objects' own heading.
+    Canonical,
+    /// Each cloud turned by a random heading about z, as a robot's scan comes.
+    Random,
 }
 
 #[derive(Debug, Parser)]
@@ -57,6 +68,10 @@ struct Args {
     iterations: Vec<usize>,
     #[arg(long, value_enum, default_value = "ndarray")]
     device: DeviceChoice,
+    /// The clouds of the run's test split or of `--data` at the objects' own heading or each at a random one
+    /// (default: the run's test split as it was trained, `--data` at the objects' own heading).
+    #[arg(long, value_enum)]
+    yaw: Option<Yaw>,
     /// Also write the rows as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -108,7 +123,8 @@ fn run(args: Args) -> Result<()> {
         }
         None => match &args.data {
             Some(data) => {
-                let result = evaluate_data(&args.run, data, args.poses, &device)?;
+                let turned = args.yaw == Some(Yaw::Random);
+                let result = evaluate_data(&args.run, data, args.poses, turned, &device)?;
                 let mut md = table1_markdown("data", &result.rows);
                 if !result.skipped.is_empty() {
                     md.push_str(&format!("\nskipped {} objects:\n", result.skipped.len()));
@@ -119,9 +135,23 @@ fn run(args: Args) -> Result<()> {
                 (rows_json(&result.rows), md, args.run.join("eval-data.md"))
             }
             None => {
-                let row = evaluate_run(&args.run, &device)?;
+                let (row, file) = match args.yaw {
+                    None => (evaluate_run(&args.run, &device)?, "eval.md"),
+                    Some(yaw) => {
+                        let turned = yaw == Yaw::Random;
+                        let row = evaluate_run_heading(&args.run, turned, &device)?;
+                        (
+                            row,
+                            if turned {
+                                "eval-yaw-random.md"
+                            } else {
+                                "eval-yaw-canonical.md"
+                            },
+                        )
+                    }
+                };
                 let md = table1_markdown("run", std::slice::from_ref(&row));
-                (rows_json(&[row]), md, args.run.join("eval.md"))
+                (rows_json(&[row]), md, args.run.join(file))
             }
         },
     };

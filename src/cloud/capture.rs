@@ -3,7 +3,8 @@
 use std::path::Path;
 
 use burn::config::Config;
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use rand::RngExt;
 use rand::seq::SliceRandom;
 
 use super::fps::part_seeded_fps;
@@ -24,6 +25,11 @@ pub struct CaptureConfig {
     /// weighting alone a handle often got one point, and every remaining connectivity error was such a handle.
     #[config(default = 8)]
     pub min_part_points: usize,
+    /// Turn every cloud by a random heading about z, the up axis, so that a model does not learn the
+    /// objects' canonical heading: a robot's scan comes at any heading. `null` (configs written before it) is
+    /// off.
+    #[config(default = "None")]
+    pub random_yaw: Option<bool>,
 }
 
 /// One cloud: points centred and scaled into the unit sphere, with a class-agnostic part label per point.
@@ -39,6 +45,9 @@ pub struct LabeledCloud {
     pub centre: [f64; 3],
     /// Object units (metres for synthetic objects) per unit of `points`: errors in metres multiply by it.
     pub scale: f64,
+    /// The heading the object was turned by about z before `centre` was taken (identity unless
+    /// [`CaptureConfig::random_yaw`]): `points` are `(yaw · x − centre) / scale` of object-frame `x`.
+    pub yaw: UnitQuaternion<f64>,
 }
 
 /// An object with its meshes and part graph, ready to be captured in many poses.
@@ -134,13 +143,20 @@ impl SurfaceModel {
             config.min_part_points,
         );
 
-        let kept: Vec<[f64; 3]> = keep.iter().map(|&i| raw[i].coords.into()).collect();
+        let mut label_part: Vec<usize> = (0..num_parts).collect();
+        label_part.shuffle(rng);
+        // Drawn after every other draw, so that clouds without it are the ones made before it existed.
+        let yaw = if config.random_yaw == Some(true) {
+            let angle = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle)
+        } else {
+            UnitQuaternion::identity()
+        };
+        let kept: Vec<[f64; 3]> = keep.iter().map(|&i| (yaw * raw[i].coords).into()).collect();
         let (points, centre, scale) = normalize_cloud(&kept).ok_or_else(|| Error::Invalid {
             path: self.object.source().to_path_buf(),
             problem: "the sampled cloud has no extent".into(),
         })?;
-        let mut label_part: Vec<usize> = (0..num_parts).collect();
-        label_part.shuffle(rng);
         let mut label_of_part = vec![0u32; num_parts];
         for (label, &part) in label_part.iter().enumerate() {
             label_of_part[part] = label as u32;
@@ -155,6 +171,7 @@ impl SurfaceModel {
             label_part,
             centre,
             scale,
+            yaw,
         })
     }
 }

@@ -44,16 +44,58 @@ pub fn evaluate_run(run_dir: &Path, device: &Device) -> crate::Result<ReportRow>
     })
 }
 
+/// [`evaluate_run`] with every test cloud at the objects' own heading (`turned` false) or turned by a random
+/// heading about z (drawn per cloud after its pose and labels, so that the objects, states and labels are the
+/// same either way), whatever the run trained on. The split is captured afresh in memory; the run's cached
+/// embeddings are left as they are.
+pub fn evaluate_run_heading(
+    run_dir: &Path,
+    turned: bool,
+    device: &Device,
+) -> crate::Result<ReportRow> {
+    let run = TrainedRun::load(run_dir, device)?;
+    let config = &run.config;
+    let mut data = config.parts_data.clone();
+    data.capture.random_yaw = Some(turned);
+    let test = data.build()?.test;
+    let features = features_of(config, &config.gnn)?;
+    let grouped = group_dataset(&test, &config.tokenizer.model, config.tokenizer.seed).items;
+    let pooling = config.pooling.init();
+    let psi = encode_parts(
+        &run.tokenizer,
+        &pooling,
+        &grouped,
+        16,
+        device,
+        String::new(),
+    );
+    let items = PartDataset::new(&test, &psi, features);
+    let metrics = evaluate_gnn(&run.gnn, &items, Arc::new(run.names), device);
+    Ok(ReportRow {
+        label: format!(
+            "{} (test split, {} headings)",
+            run_dir.display(),
+            if turned { "random" } else { "canonical" }
+        ),
+        group: None,
+        objects: count_objects(&test),
+        samples: items.items.len(),
+        metrics,
+    })
+}
+
 fn count_objects(data: &GraphDataset) -> usize {
     distinct_objects(data.samples.iter())
 }
 
-/// Evaluates a run on every object of `data` (any category), `poses` joint states each. Objects that cannot be
-/// loaded or sampled, or whose part names the run's name table lacks, are skipped and listed with the reason.
+/// Evaluates a run on every object of `data` (any category), `poses` joint states each, each cloud turned by a
+/// random heading when `turned`. Objects that cannot be loaded or sampled, or whose part names the run's name
+/// table lacks, are skipped and listed with the reason.
 pub fn evaluate_data(
     run_dir: &Path,
     data: &Path,
     poses: usize,
+    turned: bool,
     device: &Device,
 ) -> crate::Result<DataEvaluation> {
     let TrainedRun {
@@ -69,9 +111,11 @@ pub fn evaluate_data(
             problem: "no object folders (each needs a mobility.urdf)".into(),
         });
     }
+    let mut capture = config.parts_data.capture.clone();
+    capture.random_yaw = Some(turned);
     let (kept, skipped) = DataSource::new(data.display().to_string())
         .load(poses)?
-        .sample(&config.parts_data.capture, config.parts_data.seed, &table);
+        .sample(&capture, config.parts_data.seed, &table);
     let samples = GraphDataset {
         samples: kept.into_iter().flat_map(|(_, s)| s).collect(),
     };

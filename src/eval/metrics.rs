@@ -15,6 +15,53 @@ pub struct ObjectPrediction {
     pub type_logits: Vec<[f32; 2]>,
     /// [num_edges]: (prismatic, revolute) states in [0, 1].
     pub states: Vec<[f32; 2]>,
+    /// [num_edges]: the joint axis head's answer, or empty for a model without it.
+    pub joint_axis: Vec<JointAxis>,
+}
+
+/// One pair's joint axis, pivot and range span, in the cloud's frame and units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointAxis {
+    /// Unit length.
+    pub axis: [f32; 3],
+    pub pivot: [f32; 3],
+    /// Radians (revolute) or cloud units (prismatic).
+    pub span: f32,
+}
+
+impl JointAxis {
+    /// From a row of the head's output ([`crate::model::joint_axis::AXIS`], `PIVOT`, `SPAN`); the axis is
+    /// normalised, and a zero axis reads as z.
+    pub fn from_row(row: &[f32]) -> Self {
+        let a = [row[0], row[1], row[2]];
+        let norm = a.iter().map(|v| v * v).sum::<f32>().sqrt();
+        let axis = if norm > 1e-12 && norm.is_finite() {
+            a.map(|v| v / norm)
+        } else {
+            [0.0, 0.0, 1.0]
+        };
+        Self {
+            axis,
+            pivot: [row[3], row[4], row[5]],
+            span: row[6],
+        }
+    }
+
+    /// The sign-agnostic angle to `truth` (a unit vector), in degrees.
+    pub fn axis_error_deg(&self, truth: [f32; 3]) -> f64 {
+        let cos: f64 = (0..3).map(|a| self.axis[a] as f64 * truth[a] as f64).sum();
+        cos.abs().min(1.0).acos().to_degrees()
+    }
+
+    /// The pivot's distance to the line through `point` along `direction` (unit), in cloud units.
+    pub fn pivot_distance(&self, point: [f32; 3], direction: [f32; 3]) -> f64 {
+        let d: [f64; 3] = std::array::from_fn(|a| (self.pivot[a] - point[a]) as f64);
+        let along: f64 = (0..3).map(|a| d[a] * direction[a] as f64).sum();
+        (0..3)
+            .map(|a| (d[a] - along * direction[a] as f64).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
 }
 
 /// Counts over many objects; [`summary`](Self::summary) turns them into the reported figures.
@@ -25,6 +72,8 @@ pub struct MetricsAccumulator {
     joint_type: (usize, usize),
     rev_err_deg: (f64, usize),
     pris_err_cm: (f64, usize),
+    axis_err_deg: (f64, usize),
+    pivot_err_cm: (f64, usize),
     /// True positives, false positives, false negatives of decoded joints.
     edges: (usize, usize, usize),
     trees: (usize, usize),
@@ -40,6 +89,14 @@ pub struct DecompositionMetrics {
     pub pris_err_cm: f64,
     pub edge_f1: f64,
     pub tree_acc: f64,
+    /// The joint axis head's sign-agnostic axis angle over the true joints, in degrees; absent for a model
+    /// without the head (the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis_err_deg: Option<f64>,
+    /// The distance of the predicted pivot to the true axis line over the true revolute joints, in cm of
+    /// object units (metres for synthetic objects).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pivot_err_cm: Option<f64>,
 }
 
 fn sigmoid(z: f32) -> f32 {
@@ -92,6 +149,15 @@ impl MetricsAccumulator {
             };
             self.joint_type.0 += usize::from(predicted == truth);
             self.joint_type.1 += 1;
+            if let (Some(head), Some(axis)) = (prediction.joint_axis.get(e), target.axis) {
+                self.axis_err_deg.0 += head.axis_error_deg(axis);
+                self.axis_err_deg.1 += 1;
+                if let (JointType::Revolute, Some(pivot)) = (truth, target.pivot) {
+                    let distance = head.pivot_distance(pivot, axis) * sample.scale as f64;
+                    self.pivot_err_cm.0 += distance * 100.0;
+                    self.pivot_err_cm.1 += 1;
+                }
+            }
             if let (Some(state), Some([lower, upper])) = (target.state, target.range) {
                 let span = (upper - lower) as f64;
                 let error = (prediction.states[e][truth as usize] - state).abs() as f64 * span;
@@ -145,6 +211,8 @@ impl MetricsAccumulator {
             pris_err_cm: mean(self.pris_err_cm),
             edge_f1: f1,
             tree_acc: ratio(self.trees),
+            axis_err_deg: (self.axis_err_deg.1 > 0).then(|| mean(self.axis_err_deg)),
+            pivot_err_cm: (self.pivot_err_cm.1 > 0).then(|| mean(self.pivot_err_cm)),
         }
     }
 }

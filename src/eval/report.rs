@@ -37,16 +37,34 @@ impl From<crate::train::run::CategoryMetrics> for ReportRow {
     }
 }
 
-/// The paper's Table 1 columns, then edge F1 and tree accuracy.
+/// The paper's Table 1 columns, then edge F1 and tree accuracy, then the axis and pivot errors when a row has
+/// them (a model with the joint axis head).
 pub fn table1_markdown(first_column: &str, rows: &[ReportRow]) -> String {
+    let axes = rows.iter().any(|r| r.metrics.axis_err_deg.is_some());
     let mut out = format!(
-        "| {first_column} | lang acc | conf acc | type acc | rev err (°) | pris err (cm) | edge F1 | tree acc |\n"
+        "| {first_column} | lang acc | conf acc | type acc | rev err (°) | pris err (cm) | edge F1 | tree acc |{}\n",
+        if axes {
+            " axis err (°) | pivot err (cm) |"
+        } else {
+            ""
+        }
     );
-    out.push_str("|---|---|---|---|---|---|---|---|\n");
+    out.push_str("|---|---|---|---|---|---|---|---|");
+    out.push_str(if axes { "---|---|\n" } else { "\n" });
     for r in rows {
         let m = &r.metrics;
+        let extra = if axes {
+            let optional = |v: Option<f64>| figure(v.unwrap_or(f64::NAN), 1);
+            format!(
+                " {} | {} |",
+                optional(m.axis_err_deg),
+                optional(m.pivot_err_cm)
+            )
+        } else {
+            String::new()
+        };
         out.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} |{extra}\n",
             r.label,
             figure(m.lang_acc, 3),
             figure(m.conf_acc, 3),
@@ -84,6 +102,8 @@ mod tests {
                 pris_err_cm: f64::NAN,
                 edge_f1: 1.0,
                 tree_acc: 1.0,
+                axis_err_deg: None,
+                pivot_err_cm: None,
             },
         };
         let t1 = table1_markdown("T", std::slice::from_ref(&row));

@@ -659,6 +659,8 @@ mod tests {
             pris_err_cm: f64::NAN,
             edge_f1: 1.0,
             tree_acc: 0.95,
+            axis_err_deg: None,
+            pivot_err_cm: None,
         };
         let row = Table3Row {
             group: "single revolute".into(),

@@ -40,6 +40,15 @@ pub struct GraphBatch {
     pub state_mask: Tensor<1>,
     /// [num_edges, 2]: joint range (lower, upper); zeros where `state_mask` is 0.
     pub range: Tensor<2>,
+    /// [num_edges, 3]: the joint's unit axis in the cloud's frame; zeros where `type_mask` is 0.
+    pub axis_target: Tensor<2>,
+    /// [num_edges, 3]: a point on a revolute joint's axis, in cloud units; zeros where `pivot_mask` is 0.
+    pub pivot_target: Tensor<2>,
+    /// [num_edges]: 1 on revolute joints, whose axis line the pivot must lie on.
+    pub pivot_mask: Tensor<1>,
+    /// [num_edges]: the range's span in radians (revolute) or cloud units (prismatic); 0 where `state_mask`
+    /// is 0.
+    pub span_target: Tensor<1>,
     /// [num_graphs]: object units per cloud unit.
     pub scale: Tensor<1>,
     /// [num_graphs + 1]: the first node of each graph, then the total (PyG's `ptr`).
@@ -91,6 +100,10 @@ impl Batcher<GraphSample, GraphBatch> for GraphBatcher {
         let mut state = Vec::with_capacity(num_edges);
         let mut state_mask = Vec::with_capacity(num_edges);
         let mut range = Vec::with_capacity(num_edges * 2);
+        let mut axis = Vec::with_capacity(num_edges * 3);
+        let mut pivot = Vec::with_capacity(num_edges * 3);
+        let mut pivot_mask = Vec::with_capacity(num_edges);
+        let mut span = Vec::with_capacity(num_edges);
         let mut scale = Vec::with_capacity(items.len());
         let mut node_ptr = Vec::with_capacity(items.len() + 1);
 
@@ -130,6 +143,21 @@ impl Batcher<GraphSample, GraphBatch> for GraphBatcher {
                     None => {}
                 }
                 range.extend(e.range.filter(|_| has_state).unwrap_or([0.0, 0.0]));
+                axis.extend(
+                    e.axis
+                        .filter(|_| e.joint_type.is_some())
+                        .unwrap_or([0.0; 3]),
+                );
+                let revolute = e.joint_type == Some(JointType::Revolute) && e.pivot.is_some();
+                pivot.extend(e.pivot.filter(|_| revolute).unwrap_or([0.0; 3]));
+                pivot_mask.push(if revolute { 1.0f32 } else { 0.0 });
+                span.push(match (e.joint_type, e.range.filter(|_| has_state)) {
+                    (Some(JointType::Revolute), Some([lower, upper])) => upper - lower,
+                    (Some(JointType::Prismatic), Some([lower, upper])) => {
+                        (upper - lower) / sample.scale
+                    }
+                    _ => 0.0,
+                });
             }
             scale.push(sample.scale);
             offset += sample.num_nodes;
@@ -153,6 +181,10 @@ impl Batcher<GraphSample, GraphBatch> for GraphBatcher {
             state_target: float1(state),
             state_mask: float1(state_mask),
             range: Tensor::from_data(TensorData::new(range, [num_edges, 2]), device),
+            axis_target: Tensor::from_data(TensorData::new(axis, [num_edges, 3]), device),
+            pivot_target: Tensor::from_data(TensorData::new(pivot, [num_edges, 3]), device),
+            pivot_mask: float1(pivot_mask),
+            span_target: float1(span),
             scale: Tensor::from_data(TensorData::new(scale, [items.len()]), device),
             node_ptr,
             counts,

@@ -1,7 +1,9 @@
 //! Graph samples: one labeled cloud as a part graph with every ordered pair a candidate edge, and its targets.
 
+use nalgebra::Vector3;
+
 use crate::asset::JointKind;
-use crate::cloud::{LabeledCloud, SurfaceModel};
+use crate::cloud::{LabeledCloud, SurfaceModel, forward_kinematics};
 use crate::error::{Error, Result};
 use crate::graph::NameTable;
 
@@ -33,6 +35,10 @@ pub struct EdgeTarget {
     pub state: Option<f32>,
     /// The range [lower, upper] in radians or object units, for turning state errors into degrees or metres.
     pub range: Option<[f32; 2]>,
+    /// The joint's axis at the captured pose, a unit vector in the cloud's frame; `None` without a joint type.
+    pub axis: Option<[f32; 3]>,
+    /// A point on the joint's axis (the joint origin carried through forward kinematics), in cloud units.
+    pub pivot: Option<[f32; 3]>,
 }
 
 /// One training or evaluation example.
@@ -88,7 +94,12 @@ impl GraphSample {
             joint_type: None,
             state: None,
             range: None,
+            axis: None,
+            pivot: None,
         };
+        let poses = forward_kinematics(object, q);
+        let [cx, cy, cz] = cloud.centre;
+        let centre = Vector3::new(cx, cy, cz);
         let mut edges = vec![unconnected; num_nodes * num_nodes.saturating_sub(1)];
         let edge_index = candidate_pairs(num_nodes);
         for edge in &model.parts.edges {
@@ -98,6 +109,15 @@ impl GraphSample {
             if let Some(jt) = edge.joint {
                 let joint = &object.joints()[jt];
                 target.joint_type = JointType::of(joint.kind);
+                if target.joint_type.is_some() {
+                    // The child frame is the joint frame moved along or about its own axis, so its rotation
+                    // carries the axis and its origin stays on the axis line.
+                    let child = &poses[object.joint_links(jt).1];
+                    let axis = cloud.yaw * (child.rotation * joint.axis.into_inner());
+                    let pivot = cloud.yaw * child.translation.vector;
+                    target.axis = Some(axis.map(|v| v as f32).into());
+                    target.pivot = Some(((pivot - centre) / cloud.scale).map(|v| v as f32).into());
+                }
                 if let Some(l) = joint.finite_range() {
                     target.state = Some(l.fraction(q[jt]) as f32);
                     target.range = Some([l.lower as f32, l.upper as f32]);

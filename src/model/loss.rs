@@ -7,6 +7,7 @@ use burn::prelude::*;
 use burn::tensor::activation::{log_sigmoid, log_softmax};
 
 use super::edge_update::{CONF, STATE, TYPE};
+use super::joint_axis::{AXIS, PIVOT, SPAN};
 
 #[derive(Config, Debug)]
 pub struct LossWeights {
@@ -18,6 +19,22 @@ pub struct LossWeights {
     pub joint_type: f64,
     #[config(default = 1.0)]
     pub state: f64,
+    /// The joint axis head's terms, beyond the paper: 1 − |cos| of the axis, the pivot's distance to the true
+    /// axis line, and the squared error of the range's span. `null` or 0 leaves a term out; all three out is the
+    /// paper's loss. Configs written before the head read as `null`.
+    #[config(default = "Some(1.0)")]
+    pub axis: Option<f64>,
+    #[config(default = "Some(1.0)")]
+    pub pivot: Option<f64>,
+    #[config(default = "Some(1.0)")]
+    pub span: Option<f64>,
+}
+
+impl LossWeights {
+    /// The axis, pivot and span weights, 0 where left out.
+    pub fn axis_terms(&self) -> [f64; 3] {
+        [self.axis, self.pivot, self.span].map(|w| w.unwrap_or(0.0))
+    }
 }
 
 /// The targets the loss reads, as a [`crate::graph::GraphBatch`] holds them.
@@ -35,6 +52,21 @@ pub struct LossTargets {
     pub state: Tensor<1>,
     /// [num_edges]: 1 where the pair has a type and a finite range.
     pub state_mask: Tensor<1>,
+    /// The joint axis head's targets, when the model has the head.
+    pub joint_axis: Option<AxisTargets>,
+}
+
+/// What the joint axis head is trained on; the axis is masked by `type_mask` and the span by `state_mask`.
+#[derive(Debug, Clone)]
+pub struct AxisTargets {
+    /// [num_edges, 3]: unit axes.
+    pub axis: Tensor<2>,
+    /// [num_edges, 3]: a point on each revolute joint's axis.
+    pub pivot: Tensor<2>,
+    /// [num_edges]: 1 on revolute joints.
+    pub pivot_mask: Tensor<1>,
+    /// [num_edges]: the range's span.
+    pub span: Tensor<1>,
 }
 
 /// Every term, each [1], and their weighted sum.
@@ -45,6 +77,10 @@ pub struct DecompositionLoss {
     pub conf: Tensor<1>,
     pub joint_type: Tensor<1>,
     pub state: Tensor<1>,
+    /// The joint axis head's terms; zeros when it is left out.
+    pub axis: Tensor<1>,
+    pub pivot: Tensor<1>,
+    pub span: Tensor<1>,
 }
 
 /// Σ mask · values / max(Σ mask, 1).
@@ -54,10 +90,12 @@ fn masked_mean(values: Tensor<1>, mask: Tensor<1>) -> Tensor<1> {
 }
 
 /// # Shapes
-/// `lang`: [num_nodes, name_dim]; `chi`: [num_edges, 5] laid out as [`CONF`], [`TYPE`], [`STATE`].
+/// `lang`: [num_nodes, name_dim]; `chi`: [num_edges, 5] laid out as [`CONF`], [`TYPE`], [`STATE`];
+/// `joint_axis`: [num_edges, 7], the axis head's output when the model has one.
 pub fn decomposition_loss(
     lang: Tensor<2>,
     chi: Tensor<2>,
+    joint_axis: Option<Tensor<2>>,
     targets: &LossTargets,
     weights: &LossWeights,
 ) -> DecompositionLoss {
@@ -90,14 +128,63 @@ pub fn decomposition_loss(
         .reshape([num_edges]);
     let se = (predicted - targets.state.clone()).powi_scalar(2);
     let l_state = masked_mean(se, targets.state_mask.clone());
+    let mut total = l_lang.clone() * weights.lang
+        + l_conf.clone() * weights.conf
+        + l_type.clone() * weights.joint_type
+        + l_state.clone() * weights.state;
+    let zero = l_state.zeros_like();
+    let mut terms = [zero.clone(), zero.clone(), zero];
+    if let (Some(output), Some(truth)) = (joint_axis, &targets.joint_axis) {
+        let computed = axis_terms(output, truth, targets);
+        // A term weighted 0 is left out of the graph, so the paper's loss is computed exactly.
+        for ((slot, term), weight) in terms.iter_mut().zip(computed).zip(weights.axis_terms()) {
+            if weight != 0.0 {
+                total = total + term.clone() * weight;
+            }
+            *slot = term;
+        }
+    }
+    let [axis, pivot, span] = terms;
     DecompositionLoss {
-        total: l_lang.clone() * weights.lang
-            + l_conf.clone() * weights.conf
-            + l_type.clone() * weights.joint_type
-            + l_state.clone() * weights.state,
+        total,
         lang: l_lang,
         conf: l_conf,
         joint_type: l_type,
         state: l_state,
+        axis,
+        pivot,
+        span,
     }
+}
+
+/// The axis head's three terms: 1 − |cos| over typed joints, the pivot's distance to the true axis line over
+/// revolute joints, and the span's squared error over joints with a range.
+///
+/// # Shapes
+/// `output`: [num_edges, 7] laid out as [`AXIS`], [`PIVOT`], [`SPAN`].
+fn axis_terms(output: Tensor<2>, truth: &AxisTargets, targets: &LossTargets) -> [Tensor<1>; 3] {
+    let [num_edges, _] = output.dims();
+    let axis = output.clone().narrow(1, AXIS.start, AXIS.len());
+    let norm = axis
+        .clone()
+        .powi_scalar(2)
+        .sum_dim(1)
+        .add_scalar(1e-12)
+        .sqrt();
+    let cos = (axis * truth.axis.clone()).sum_dim(1) / norm;
+    let l_axis = masked_mean(
+        cos.abs().neg().add_scalar(1.0).reshape([num_edges]),
+        targets.type_mask.clone(),
+    );
+    let offset = output.clone().narrow(1, PIVOT.start, PIVOT.len()) - truth.pivot.clone();
+    let along = (offset.clone() * truth.axis.clone()).sum_dim(1);
+    let across = offset - truth.axis.clone() * along;
+    let distance = across.powi_scalar(2).sum_dim(1).add_scalar(1e-12).sqrt();
+    let l_pivot = masked_mean(distance.reshape([num_edges]), truth.pivot_mask.clone());
+    let span = output.narrow(1, SPAN, 1).reshape([num_edges]);
+    let l_span = masked_mean(
+        (span - truth.span.clone()).powi_scalar(2),
+        targets.state_mask.clone(),
+    );
+    [l_axis, l_pivot, l_span]
 }

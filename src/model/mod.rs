@@ -10,6 +10,7 @@ pub mod chamfer;
 pub mod dvae;
 pub mod edge_update;
 pub mod gine;
+pub mod joint_axis;
 pub mod loss;
 pub mod mpnn;
 pub mod norm;

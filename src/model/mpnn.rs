@@ -9,6 +9,7 @@ use burn::tensor::activation::relu;
 
 use super::edge_update::{EdgeUpdate, EdgeUpdateConfig, JOINT_VECTOR_DIM};
 use super::gine::{Aggregation, GineConv, GineConvConfig};
+use super::joint_axis::{JointAxisConfig, JointAxisHead};
 use crate::ops::linear::linear_rows;
 use crate::ops::message::EdgeList;
 
@@ -38,6 +39,10 @@ pub struct MpnnConfig {
     /// GINE's sum, or the mean, which carries to objects with more parts than training showed.
     #[config(default = "Aggregation::Mean")]
     pub aggregation: Aggregation,
+    /// The hidden width of the joint axis head ([`super::joint_axis`]), or `null` for the paper's four heads
+    /// alone (configs written before the head read so).
+    #[config(default = "Some(128)")]
+    pub axis_hidden: Option<usize>,
 }
 
 impl MpnnConfig {
@@ -60,9 +65,18 @@ impl MpnnConfig {
                 }
             })
             .collect();
+        let lang_head = LinearConfig::new(self.hidden, self.lang_dim).init(device);
+        // Initialised last, so that the paper's weights draw the same numbers with or without it.
+        let axis_head = self.axis_hidden.map(|hidden| {
+            JointAxisConfig::new(self.hidden, self.pair_geometry_dim, self.geometry_dim)
+                .with_hidden(hidden)
+                .init(device)
+        });
         Mpnn {
             rounds,
-            lang_head: LinearConfig::new(self.hidden, self.lang_dim).init(device),
+            lang_head,
+            axis_head,
+            input_dim: self.input_dim,
         }
     }
 }
@@ -77,6 +91,10 @@ pub struct MpnnRound {
 pub struct Mpnn {
     rounds: Vec<MpnnRound>,
     lang_head: Linear,
+    axis_head: Option<JointAxisHead>,
+    /// Where the part geometry starts in a node's features.
+    #[module(skip)]
+    input_dim: usize,
 }
 
 /// The network's answer for a batch of graphs.
@@ -86,6 +104,9 @@ pub struct MpnnOutput {
     pub lang: Tensor<2>,
     /// [num_edges, 5]: χ, the last round's joint information vectors.
     pub chi: Tensor<2>,
+    /// [num_edges, 7]: the joint axis head's answer ([`super::joint_axis::AXIS`], `PIVOT`, `SPAN`), when the
+    /// model has the head.
+    pub joint_axis: Option<Tensor<2>>,
 }
 
 impl Mpnn {
@@ -112,6 +133,13 @@ impl Mpnn {
         let [_, num_edges] = edge_index.dims();
         // Read to the host once; every round's layers gather and scatter over it.
         let edges = Arc::new(EdgeList::new(&edge_index, psi.dims()[0]));
+        let geometry = self.axis_head.as_ref().and_then(|_| {
+            let width = psi.dims()[1];
+            (width > self.input_dim).then(|| {
+                psi.clone()
+                    .narrow(1, self.input_dim, width - self.input_dim)
+            })
+        });
         let mut x = psi;
         let mut e = Tensor::<2>::zeros([num_edges, JOINT_VECTOR_DIM], &x.device());
         for (t, round) in self.rounds.iter().enumerate() {
@@ -125,9 +153,14 @@ impl Mpnn {
                 .edge
                 .forward_on_edges(x.clone(), &edges, e, pairs.clone()); // [num_edges, 5]
         }
+        let joint_axis = self
+            .axis_head
+            .as_ref()
+            .map(|head| head.forward(x.clone(), edge_index, e.clone(), pairs, geometry));
         MpnnOutput {
             lang: linear_rows(&self.lang_head, x),
             chi: e,
+            joint_axis,
         }
     }
 }

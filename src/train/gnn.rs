@@ -20,10 +20,11 @@ use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
 use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry_with, part_geometry};
 use crate::error::Error;
 use crate::eval::batch_metrics::{BatchFigures, batch_figures};
-use crate::eval::metrics::{DecompositionMetrics, MetricsAccumulator, ObjectPrediction};
+use crate::eval::metrics::{DecompositionMetrics, JointAxis, MetricsAccumulator, ObjectPrediction};
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
 use crate::model::edge_update::{CONF, STATE, TYPE};
-use crate::model::loss::{LossTargets, LossWeights, decomposition_loss};
+use crate::model::joint_axis::JOINT_AXIS_DIM;
+use crate::model::loss::{AxisTargets, LossTargets, LossWeights, decomposition_loss};
 use crate::model::mpnn::{Mpnn, MpnnConfig};
 
 #[derive(Config, Debug)]
@@ -240,6 +241,14 @@ scalar_input!(
     /// L_state of a batch.
     StateLoss
 );
+scalar_input!(
+    /// The joint axis head's 1 − |cos| of a batch (0 without the head).
+    AxisLoss
+);
+scalar_input!(
+    /// The joint axis head's pivot-to-axis distance of a batch, in cloud units (0 without the head).
+    PivotLoss
+);
 
 pub struct GnnStepOutput {
     pub loss: Tensor<1>,
@@ -247,6 +256,8 @@ pub struct GnnStepOutput {
     pub conf: Tensor<1>,
     pub joint_type: Tensor<1>,
     pub state: Tensor<1>,
+    pub axis: Tensor<1>,
+    pub pivot: Tensor<1>,
     pub graphs: usize,
     pub figures: BatchFigures,
 }
@@ -260,6 +271,8 @@ impl ItemLazy for GnnStepOutput {
             conf: self.conf.without_autodiff(),
             joint_type: self.joint_type.without_autodiff(),
             state: self.state.without_autodiff(),
+            axis: self.axis.without_autodiff(),
+            pivot: self.pivot.without_autodiff(),
             graphs: self.graphs,
             figures: BatchFigures {
                 lang_acc: plain(self.figures.lang_acc),
@@ -315,6 +328,8 @@ adapt_term!(LangLoss, lang);
 adapt_term!(ConfLoss, conf);
 adapt_term!(TypeLoss, joint_type);
 adapt_term!(StateLoss, state);
+adapt_term!(AxisLoss, axis);
+adapt_term!(PivotLoss, pivot);
 
 /// The loss's targets from a batch.
 pub fn loss_targets(batch: &GraphBatch) -> LossTargets {
@@ -325,6 +340,12 @@ pub fn loss_targets(batch: &GraphBatch) -> LossTargets {
         type_mask: batch.type_mask.clone(),
         state: batch.state_target.clone(),
         state_mask: batch.state_mask.clone(),
+        joint_axis: Some(AxisTargets {
+            axis: batch.axis_target.clone(),
+            pivot: batch.pivot_target.clone(),
+            pivot_mask: batch.pivot_mask.clone(),
+            span: batch.span_target.clone(),
+        }),
     }
 }
 
@@ -333,6 +354,9 @@ pub fn loss_targets(batch: &GraphBatch) -> LossTargets {
 pub struct GnnModel {
     pub mpnn: Mpnn,
     weights: [f64; 4],
+    /// The axis, pivot and span weights; skipped, so records written before the head still load.
+    #[module(skip)]
+    axis_weights: [f64; 3],
 }
 
 impl GnnModel {
@@ -345,6 +369,7 @@ impl GnnModel {
                 weights.joint_type,
                 weights.state,
             ],
+            axis_weights: weights.axis_terms(),
         }
     }
 
@@ -355,19 +380,31 @@ impl GnnModel {
             batch.pairs.clone(),
         );
         let [lang, conf, joint_type, state] = self.weights;
+        let [axis, pivot, span] = self.axis_weights;
         let weights = LossWeights::new()
             .with_lang(lang)
             .with_conf(conf)
             .with_joint_type(joint_type)
-            .with_state(state);
+            .with_state(state)
+            .with_axis(Some(axis))
+            .with_pivot(Some(pivot))
+            .with_span(Some(span));
         let figures = batch_figures(out.lang.clone(), out.chi.clone(), &batch.graph);
-        let loss = decomposition_loss(out.lang, out.chi, &loss_targets(&batch.graph), &weights);
+        let loss = decomposition_loss(
+            out.lang,
+            out.chi,
+            out.joint_axis,
+            &loss_targets(&batch.graph),
+            &weights,
+        );
         GnnStepOutput {
             loss: loss.total,
             lang: loss.lang,
             conf: loss.conf,
             joint_type: loss.joint_type,
             state: loss.state,
+            axis: loss.axis,
+            pivot: loss.pivot,
             graphs: batch.graph.num_graphs,
             figures,
         }
@@ -403,6 +440,14 @@ pub fn train_gnn(
     device: &Device,
     resume: bool,
 ) -> crate::Result<GnnModel> {
+    if config.model.axis_hidden.is_none() && config.weights.axis_terms().iter().any(|&w| w != 0.0) {
+        return Err(Error::Invalid {
+            path: dir.join("config.json"),
+            problem: "gnn.weights.axis, pivot or span is set, but gnn.model.axis_hidden is null: the model \
+                      has no joint axis head to train"
+                .into(),
+        });
+    }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_atomic(&dir.join("config.json"), config.to_string().as_bytes())?;
     device.seed(config.seed);
@@ -430,6 +475,10 @@ pub fn train_gnn(
             ScalarMetric::<TypeAcc>::new("type acc", 1.0, true),
             ScalarMetric::<RevErr>::new("rev err (°)", 1.0, false),
             ScalarMetric::<PrisErr>::new("pris err (cm)", 1.0, false),
+        ))
+        .metrics((
+            ScalarMetric::<AxisLoss>::new("L_axis", 1.0, false),
+            ScalarMetric::<PivotLoss>::new("L_pivot", 1.0, false),
         ))
         .with_default_checkpointers()
         .num_epochs(config.num_epochs)
@@ -491,6 +540,10 @@ pub fn evaluate_gnn(
                 .forward_with_pairs(batch.psi, batch.graph.edge_index.clone(), batch.pairs);
         let lang: Vec<f32> = out.lang.into_data().try_to_vec_as().unwrap_or_default();
         let chi: Vec<f32> = out.chi.into_data().try_to_vec_as().unwrap_or_default();
+        let axis: Vec<f32> = out
+            .joint_axis
+            .map(|t| t.into_data().try_to_vec_as().unwrap_or_default())
+            .unwrap_or_default();
         let (mut node, mut edge) = (0usize, 0usize);
         let dim = table.dim();
         for item in chunk {
@@ -508,6 +561,14 @@ pub fn evaluate_gnn(
                     .chunks(5)
                     .map(|r| [r[STATE.start], r[STATE.start + 1]])
                     .collect(),
+                joint_axis: axis
+                    .get(edge * JOINT_AXIS_DIM..(edge + e) * JOINT_AXIS_DIM)
+                    .map(|rows| {
+                        rows.chunks(JOINT_AXIS_DIM)
+                            .map(JointAxis::from_row)
+                            .collect()
+                    })
+                    .unwrap_or_default(),
             };
             acc.add(s, &prediction, &table);
             node += s.num_nodes;
