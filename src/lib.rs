@@ -13,12 +13,15 @@ pub mod decomposer;
 pub mod device;
 pub mod error;
 pub mod eval;
+pub mod export;
+pub mod fonts;
 pub mod graph;
 pub mod model;
 pub mod ops;
 pub mod parallel;
 pub mod progress;
 pub mod rl;
+pub mod scan;
 pub mod sdf;
 pub mod train;
 

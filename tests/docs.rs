@@ -59,6 +59,7 @@ fn help(binary: &str, args: &[&str]) -> Option<String> {
         "generate" => env!("CARGO_BIN_EXE_generate"),
         "bench" => env!("CARGO_BIN_EXE_bench"),
         "rl" => env!("CARGO_BIN_EXE_rl"),
+        "decompose" => env!("CARGO_BIN_EXE_decompose"),
         _ => return None,
     };
     let out = Command::new(exe).args(args).arg("--help").output().ok()?;

@@ -6,9 +6,13 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use artigraph::asset::{DatasetSummary, object_dirs};
 use artigraph::atomic::write_atomic;
-use artigraph::cloud::{CaptureConfig, ChamferFloor, GroupingConfig, SurfaceModel, chamfer_floor};
+use artigraph::cloud::{
+    CaptureConfig, ChamferFloor, GroupingConfig, SurfaceModel, chamfer_floor, forward_kinematics,
+    sample_state,
+};
 use artigraph::graph::{DEFAULT_NAME_TABLE, GraphDataset, NameTable};
 use artigraph::progress::bar;
+use artigraph::scan::write_ply;
 use clap::{Parser, Subcommand};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -42,6 +46,21 @@ enum Command {
         seed: u64,
         #[arg(long, default_value = DEFAULT_NAME_TABLE)]
         names: PathBuf,
+    },
+    /// One object captured as a labeled scan for `decompose`: a binary PLY in the URDF's world frame (z up),
+    /// labels 10 × link index + 3, in a joint state drawn within the limits.
+    Scan {
+        /// The object folder.
+        dir: PathBuf,
+        /// The PLY to write.
+        out: PathBuf,
+        #[arg(long, default_value_t = 20_000)]
+        points: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Also write the true joints (type, value, axis, pivot in the same frame) as JSON here.
+        #[arg(long)]
+        truth: Option<PathBuf>,
     },
     /// The Chamfer-L1 floor of group reconstruction: every object captured twice per pose, independently, and the
     /// two compared group by group beside the centroid baseline, with the default tokenizer's capture and grouping.
@@ -101,6 +120,39 @@ fn main() -> Result<()> {
                 n as f64 / secs
             );
         }
+        Command::Scan {
+            dir,
+            out,
+            points,
+            seed,
+            truth,
+        } => {
+            let model = SurfaceModel::load(&dir)?;
+            let mut rng = StdRng::seed_from_u64(seed);
+            let q = sample_state(&model.object, &mut rng);
+            let capture = CaptureConfig::new().with_num_points(points);
+            let cloud = model.capture(&q, &capture, &mut rng)?;
+            let world: Vec<[f64; 3]> = cloud
+                .points
+                .iter()
+                .map(|p| std::array::from_fn(|a| p[a] as f64 * cloud.scale + cloud.centre[a]))
+                .collect();
+            let labels: Vec<i64> = cloud
+                .labels
+                .iter()
+                .map(|&l| 10 * model.parts.parts[cloud.label_part[l as usize]].link as i64 + 3)
+                .collect();
+            write_ply(&out, &world, &labels)?;
+            if let Some(path) = &truth {
+                write_atomic(path, scan_truth(&model, &q).to_string().as_bytes())?;
+            }
+            println!(
+                "wrote {} ({} points, {} parts)",
+                out.display(),
+                world.len(),
+                cloud.label_part.len()
+            );
+        }
         Command::ChamferFloor {
             dir,
             poses,
@@ -142,4 +194,34 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The object's movable joints at state `q`, under the labels `dataset scan` writes: type, value, and the axis
+/// and a point on it in the URDF's world frame.
+fn scan_truth(model: &SurfaceModel, q: &[f64]) -> serde_json::Value {
+    let poses = forward_kinematics(&model.object, q);
+    let label = |part: usize| 10 * model.parts.parts[part].link as i64 + 3;
+    let joints: Vec<serde_json::Value> = model
+        .parts
+        .edges
+        .iter()
+        .filter_map(|edge| {
+            let jt = edge.joint?;
+            let joint = &model.object.joints()[jt];
+            joint.kind.is_movable().then(|| {
+                let child = &poses[model.object.joint_links(jt).1];
+                let axis = child.rotation * joint.axis.into_inner();
+                let pivot = child.translation.vector;
+                serde_json::json!({
+                    "parent": label(edge.parent),
+                    "child": label(edge.child),
+                    "type": joint.kind.as_str(),
+                    "value": q[jt],
+                    "axis": [axis.x, axis.y, axis.z],
+                    "pivot": [pivot.x, pivot.y, pivot.z],
+                })
+            })
+        })
+        .collect();
+    serde_json::json!({ "joints": joints })
 }

@@ -1,31 +1,11 @@
 //! Reward curves as a PNG, like the paper's Figure E.2: one line per run, coloured by setting.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use plotters::prelude::*;
 
 use crate::error::Error;
-
-/// Where a sans-serif font is looked for. Without one the plot is drawn with no text, and the CSV carries the
-/// numbers.
-const FONTS: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
-
-fn font_registered() -> bool {
-    static FONT: OnceLock<bool> = OnceLock::new();
-    *FONT.get_or_init(|| {
-        FONTS.iter().any(|path| {
-            std::fs::read(path).ok().is_some_and(|bytes| {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
-            })
-        })
-    })
-}
+use crate::fonts::font_registered;
 
 /// One line: its label, its colour group (0 or 1), and (episode, mean reward) points.
 pub struct Curve {

@@ -89,17 +89,29 @@ pub struct SyntheticJoint {
 #[derive(Debug, Clone)]
 pub struct SyntheticObject {
     pub id: String,
-    pub category: Category,
+    /// `None` for an object that is not one of the generator's (a decomposed scan).
+    pub category: Option<Category>,
     pub links: Vec<SyntheticLink>,
     pub joints: Vec<SyntheticJoint>,
+    /// Each link's mesh also as its `<collision>`, for a simulator (the generator's objects are only sampled).
+    pub collision: bool,
 }
 
 impl SyntheticObject {
     /// An object holding only its root body, which is fixed to the empty `base` frame.
     pub fn new(id: String, category: Category, body_name: &str, body: TriMesh) -> Self {
         Self {
+            category: Some(category),
+            ..Self::without_category(id, body_name, body)
+        }
+    }
+
+    /// [`new`](Self::new) for an object of no generator category: its `meta.json` says `Unknown`.
+    pub fn without_category(id: String, body_name: &str, body: TriMesh) -> Self {
+        Self {
             id,
-            category,
+            category: None,
+            collision: false,
             links: vec![SyntheticLink {
                 part_name: body_name.to_string(),
                 word: "heavy",
@@ -153,10 +165,19 @@ impl SyntheticObject {
         let _ = writeln!(s, "\t<link name=\"base\"/>");
         for (i, link) in self.links.iter().enumerate() {
             let o = -link.frame + nalgebra::Vector3::repeat(0.0);
+            let geometry = format!(
+                "\t\t\t<origin xyz=\"{} {} {}\"/>\n\t\t\t<geometry>\n\t\t\t\t<mesh filename=\"textured_objs/link_{i}.obj\"/>\n\t\t\t</geometry>",
+                o.x, o.y, o.z
+            );
+            let collision = if self.collision {
+                format!("\n\t\t<collision>\n{geometry}\n\t\t</collision>")
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 s,
-                "\t<link name=\"link_{i}\">\n\t\t<visual name=\"{}\">\n\t\t\t<origin xyz=\"{} {} {}\"/>\n\t\t\t<geometry>\n\t\t\t\t<mesh filename=\"textured_objs/link_{i}.obj\"/>\n\t\t\t</geometry>\n\t\t</visual>\n\t</link>",
-                link.part_name, o.x, o.y, o.z
+                "\t<link name=\"link_{i}\">\n\t\t<visual name=\"{}\">\n{geometry}\n\t\t</visual>{collision}\n\t</link>",
+                link.part_name
             );
         }
         let _ = writeln!(
@@ -199,7 +220,7 @@ impl SyntheticObject {
 
     pub fn meta(&self) -> String {
         serde_json::json!({
-            "model_cat": self.category.meta_name(),
+            "model_cat": self.category.map_or(crate::asset::UNKNOWN_CATEGORY, |c| c.meta_name()),
             "anno_id": self.id,
             "source": "artigraph synthetic generator",
             "units": "metres",
@@ -214,7 +235,16 @@ impl SyntheticObject {
         if dir.join(URDF_FILE).exists() {
             return Ok(());
         }
-        let tmp = root.join(format!(".{}.partial", self.id));
+        self.write_folder(&dir, &self.meta())
+    }
+
+    /// Writes the object into `dir` with `meta` as its `meta.json`, replacing what is there. The folder is
+    /// built under a hidden sibling name and renamed into place.
+    pub fn write_folder(&self, dir: &Path, meta: &str) -> Result<()> {
+        let name = dir
+            .file_name()
+            .map_or_else(|| self.id.clone(), |n| n.to_string_lossy().into_owned());
+        let tmp = dir.with_file_name(format!(".{name}.partial"));
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
         }
@@ -223,11 +253,11 @@ impl SyntheticObject {
             write_atomic(&path, link.mesh.to_obj_string().as_bytes())?;
         }
         write_atomic(&tmp.join(SEMANTICS_FILE), self.semantics().as_bytes())?;
-        write_atomic(&tmp.join(META_FILE), self.meta().as_bytes())?;
+        write_atomic(&tmp.join(META_FILE), meta.as_bytes())?;
         write_atomic(&tmp.join(URDF_FILE), self.urdf().as_bytes())?;
         if dir.exists() {
-            std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+            std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         }
-        std::fs::rename(&tmp, &dir).map_err(|e| Error::io(&dir, e))
+        std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))
     }
 }
