@@ -282,4 +282,53 @@ fn a_second_capture_of_the_same_surface_beats_the_centroid_but_does_not_match_th
     // Independent samples of one surface lie closer than the centre does, yet not on the same points.
     assert!(floor.resample > 0.0, "{floor:?}");
     assert!(floor.ratio() < 0.8, "{floor:?}");
+    // A config that turns its clouds gets the same floor: two captures at different headings would measure the
+    // turn, not the resampling.
+    let turned = capture.clone().with_random_yaw(Some(true));
+    let mut rng = pose_rng(2, model.object.id(), 0);
+    let again = artigraph::cloud::chamfer_floor(&model, &turned, &grouping, &mut rng).unwrap();
+    assert_eq!(again, floor);
+}
+
+#[test]
+fn a_turned_capture_is_the_same_cloud_turned_about_z_with_its_joint_axes() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::synthetic_model(dir.path(), Category::StorageFurniture, 0, 3);
+    let q = vec![0.2; model.object.joints().len()];
+    let capture = CaptureConfig::new().with_num_points(256);
+    let table = common::name_table();
+    let sample = |capture: &CaptureConfig| {
+        let mut rng = pose_rng(5, model.object.id(), 0);
+        let cloud = model.capture(&q, capture, &mut rng).unwrap();
+        let yaw = cloud.yaw;
+        (
+            artigraph::graph::GraphSample::new(&model, cloud, &q, &table).unwrap(),
+            yaw,
+        )
+    };
+    let (plain, identity) = sample(&capture);
+    let (turned, yaw) = sample(&capture.clone().with_random_yaw(Some(true)));
+    assert_eq!(identity, nalgebra::UnitQuaternion::identity());
+    assert!(yaw.angle() > 1e-3 && (yaw.axis().unwrap().z.abs() - 1.0).abs() < 1e-9);
+    // Same labels, points turned (about the cloud's own centre, which the turn carries along).
+    assert_eq!(plain.labels, turned.labels);
+    let turn = |v: [f32; 3]| {
+        let w = yaw * nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+        [w.x as f32, w.y as f32, w.z as f32]
+    };
+    for (a, b) in plain.points.iter().zip(&turned.points) {
+        let t = turn(*a);
+        assert!((0..3).all(|k| (t[k] - b[k]).abs() < 1e-4), "{t:?} vs {b:?}");
+    }
+    for (a, b) in plain.edges.iter().zip(&turned.edges) {
+        assert_eq!(a.axis.is_some(), b.axis.is_some());
+        if let (Some(x), Some(y)) = (a.axis, b.axis) {
+            let t = turn(x);
+            assert!((0..3).all(|k| (t[k] - y[k]).abs() < 1e-5), "{t:?} vs {y:?}");
+        }
+        if let (Some(x), Some(y)) = (a.pivot, b.pivot) {
+            let t = turn(x);
+            assert!((0..3).all(|k| (t[k] - y[k]).abs() < 1e-4), "{t:?} vs {y:?}");
+        }
+    }
 }

@@ -37,13 +37,18 @@ impl ChamferFloor {
 }
 
 /// One random joint state of `model`, captured twice with independent samples; the first capture grouped as the
-/// tokenizer groups it, and both compared group by group in the first capture's normalised frame.
+/// tokenizer groups it, and both compared group by group in the first capture's normalised frame. Both are taken
+/// at the object's own heading, whatever `capture.random_yaw` says: a heading is not resampling noise.
 pub fn chamfer_floor(
     model: &SurfaceModel,
     capture: &CaptureConfig,
     grouping: &GroupingConfig,
     rng: &mut impl Rng,
 ) -> crate::Result<ChamferFloor> {
+    let capture = &CaptureConfig {
+        random_yaw: None,
+        ..capture.clone()
+    };
     let q = sample_state(&model.object, rng);
     let a = model.capture(&q, capture, rng)?;
     let b = model.capture(&q, capture, rng)?;
