@@ -142,6 +142,8 @@ fn a_written_object_loads_back_and_poses_into_its_scan() {
     // The project's own loader reads it back, with one part per input part.
     let loaded = SurfaceModel::load(&out).unwrap();
     assert_eq!(loaded.parts.parts.len(), sample.num_nodes);
+    let summary = artigraph::asset::DatasetSummary::of_folder(&out).unwrap();
+    assert_eq!((summary.objects, summary.parts), (1, sample.num_nodes));
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("meta.json")).unwrap()).unwrap();
     assert_eq!(

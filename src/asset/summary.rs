@@ -39,7 +39,12 @@ pub struct DatasetSummary {
 impl DatasetSummary {
     /// Loads every object folder under `root`. A folder that fails is recorded and the rest go on.
     pub fn of_folder(root: &Path) -> Result<Self> {
-        let dirs = object_dirs(root)?;
+        // A folder that is itself an object (a `decompose --out` folder, say) is a folder of that one object.
+        let dirs = if root.join(super::partnet::URDF_FILE).is_file() {
+            vec![root.to_path_buf()]
+        } else {
+            object_dirs(root)?
+        };
         let progress = bar(dirs.len() as u64, "objects");
         let mut summary = Self::default();
         for dir in &dirs {

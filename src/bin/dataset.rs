@@ -26,7 +26,8 @@ struct Args {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Load every object (meshes included) and report objects, categories, parts, joints and failures.
+    /// Load every object (meshes included) and report objects, categories, parts, joints and failures. A folder
+    /// that is itself an object (`decompose --out`) is reported as one.
     Summary {
         dir: PathBuf,
         /// Also write the summary as JSON.
