@@ -1,5 +1,7 @@
-//! The font pictures are labelled with. Without one a picture is drawn with no text.
+//! What the pictures share: the font they are labelled with (without one a picture is drawn with no text), and
+//! the hidden file each is drawn into before it is renamed into place.
 
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use plotters::style::FontStyle;
@@ -22,4 +24,14 @@ pub fn font_registered() -> bool {
             })
         })
     })
+}
+
+/// The hidden sibling of `path` a PNG is drawn into, so that a kill mid-drawing leaves no half picture.
+pub fn temp_png(path: &Path) -> PathBuf {
+    path.with_file_name(format!(
+        ".{}.tmp.png",
+        path.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    ))
 }

@@ -12,7 +12,7 @@ use artigraph::device::DeviceChoice;
 use artigraph::export::DecompositionJson;
 use artigraph::graph::{GraphSample, JointType, pose_rng};
 use artigraph::train::run::{
-    RunConfig, ensure_data, ensure_gnn, ensure_gnn_in, ensure_part_embeddings, ensure_tokenizer,
+    ensure_data, ensure_gnn, ensure_gnn_in, ensure_part_embeddings, ensure_tokenizer,
     save_run_config,
 };
 use artigraph::{Decomposition, Joint, Part, PartCloud};
@@ -177,31 +177,10 @@ fn a_written_object_loads_back_and_poses_into_its_scan() {
     assert!(against_truth < 1.3 * truth_posed, "{figures}");
 }
 
-fn tiny_config(dir: &Path) -> RunConfig {
-    let mut c = RunConfig::new();
-    c.run_dir = dir.join("run").display().to_string();
-    c.generate.instances = 6;
-    let capture = CaptureConfig::new().with_num_points(128).with_oversample(2);
-    for data in [&mut c.tokenizer_data, &mut c.parts_data] {
-        data.root = dir.join("data").display().to_string();
-        data.poses_per_instance = 2;
-        data.capture = capture.clone();
-        data.valid_fraction = 0.2;
-        data.test_fraction = 0.2;
-    }
-    c.tokenizer.model = common::tiny_tokenizer();
-    c.tokenizer.num_epochs = 1;
-    c.tokenizer.batch_size = 4;
-    c.gnn.model = common::tiny_mpnn();
-    c.gnn.num_epochs = 2;
-    c.gnn.batch_size = 4;
-    c
-}
-
 #[test]
 fn the_axis_head_changes_nothing_of_the_paper_heads_and_decompose_writes_every_output() {
     let dir = tempfile::tempdir().unwrap();
-    let config = tiny_config(dir.path());
+    let config = common::tiny_run_config(dir.path());
     let d = DeviceChoice::Ndarray.device();
     save_run_config(&config).unwrap();
     ensure_data(&config.tokenizer_data, &config.generate).unwrap();

@@ -16,27 +16,6 @@ use artigraph::train::run::{
 };
 use artigraph::{Decomposer, Decomposition, PartCloud};
 
-fn tiny_config(dir: &Path) -> RunConfig {
-    let mut c = RunConfig::new();
-    c.run_dir = dir.join("run").display().to_string();
-    c.generate.instances = 6;
-    let capture = CaptureConfig::new().with_num_points(128).with_oversample(2);
-    for data in [&mut c.tokenizer_data, &mut c.parts_data] {
-        data.root = dir.join("data").display().to_string();
-        data.poses_per_instance = 2;
-        data.capture = capture.clone();
-        data.valid_fraction = 0.2;
-        data.test_fraction = 0.2;
-    }
-    c.tokenizer.model = common::tiny_tokenizer();
-    c.tokenizer.num_epochs = 1;
-    c.tokenizer.batch_size = 4;
-    c.gnn.model = common::tiny_mpnn();
-    c.gnn.num_epochs = 2;
-    c.gnn.batch_size = 4;
-    c
-}
-
 fn train(config: &RunConfig) -> artigraph::eval::metrics::DecompositionMetrics {
     let d = DeviceChoice::Ndarray.device();
     save_run_config(config).unwrap();
@@ -85,7 +64,7 @@ fn json(m: &artigraph::eval::metrics::DecompositionMetrics) -> String {
 #[test]
 fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     let dir = tempfile::tempdir().unwrap();
-    let config = tiny_config(dir.path());
+    let config = common::tiny_run_config(dir.path());
     let metrics = train(&config);
     let d = DeviceChoice::Ndarray.device();
     let run = config.run_dir();

@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use crate::decomposer::{Decomposition, PartCloud};
 use crate::error::Error;
-use crate::fonts::font_registered;
+use crate::fonts::{font_registered, temp_png};
 use crate::graph::JointType;
 
 const PANEL: u32 = 600;
@@ -80,12 +80,7 @@ pub fn draw_decomposition(
     let labels: Vec<u32> = decomposition.parts.iter().map(|p| p.label).collect();
     let colour = |label: u32| PALETTE[labels.iter().position(|&l| l == label).unwrap_or(0) % 10];
     let text = font_registered();
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp.png",
-        path.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    ));
+    let tmp = temp_png(path);
     {
         let root = BitMapBackend::new(&tmp, (2 * PANEL, PANEL)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;

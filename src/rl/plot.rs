@@ -5,7 +5,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::error::Error;
-use crate::fonts::font_registered;
+use crate::fonts::{font_registered, temp_png};
 
 /// One line: its label, its colour group (0 or 1), and (episode, mean reward) points.
 pub struct Curve {
@@ -27,12 +27,7 @@ pub fn plot_curves(path: &Path, title: &str, curves: &[Curve]) -> crate::Result<
     let ys = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1));
     let (y_min, y_max) = ys.fold((0.0f64, 1.0f64), |(lo, hi), y| (lo.min(y), hi.max(y)));
     let text = font_registered();
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp.png",
-        path.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    ));
+    let tmp = temp_png(path);
     {
         let root = BitMapBackend::new(&tmp, (900, 500)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;

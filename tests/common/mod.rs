@@ -89,3 +89,28 @@ pub fn tiny_mpnn() -> MpnnConfig {
         .with_edge_hidden(16)
         .with_iterations(1)
 }
+
+/// A whole run at test size: 6 synthetic cabinets, 2 poses, 128-point clouds, [`tiny_tokenizer`] for one
+/// epoch and [`tiny_mpnn`] for two, all under `dir`.
+pub fn tiny_run_config(dir: &Path) -> artigraph::train::run::RunConfig {
+    let mut c = artigraph::train::run::RunConfig::new();
+    c.run_dir = dir.join("run").display().to_string();
+    c.generate.instances = 6;
+    let capture = artigraph::cloud::CaptureConfig::new()
+        .with_num_points(128)
+        .with_oversample(2);
+    for data in [&mut c.tokenizer_data, &mut c.parts_data] {
+        data.root = dir.join("data").display().to_string();
+        data.poses_per_instance = 2;
+        data.capture = capture.clone();
+        data.valid_fraction = 0.2;
+        data.test_fraction = 0.2;
+    }
+    c.tokenizer.model = tiny_tokenizer();
+    c.tokenizer.num_epochs = 1;
+    c.tokenizer.batch_size = 4;
+    c.gnn.model = tiny_mpnn();
+    c.gnn.num_epochs = 2;
+    c.gnn.batch_size = 4;
+    c
+}
