@@ -10,6 +10,7 @@ use super::report::ReportRow;
 use crate::asset::object_dirs;
 use crate::error::Error;
 use crate::graph::{DataSource, GraphDataset, distinct_objects};
+use crate::model::dvae::DiscreteVae;
 use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
 use crate::train::gnn::{PartDataset, evaluate_gnn};
@@ -58,18 +59,7 @@ pub fn evaluate_run_heading(
     let mut data = config.parts_data.clone();
     data.capture.random_yaw = Some(turned);
     let test = data.build()?.test;
-    let features = features_of(config, &config.gnn)?;
-    let grouped = group_dataset(&test, &config.tokenizer.model, config.tokenizer.seed).items;
-    let pooling = config.pooling.init();
-    let psi = encode_parts(
-        &run.tokenizer,
-        &pooling,
-        &grouped,
-        16,
-        device,
-        String::new(),
-    );
-    let items = PartDataset::new(&test, &psi, features);
+    let items = encoded(config, &run.tokenizer, &test, device)?;
     let metrics = evaluate_gnn(&run.gnn, &items, Arc::new(run.names), device);
     Ok(ReportRow {
         label: format!(
@@ -82,6 +72,20 @@ pub fn evaluate_run_heading(
         samples: items.items.len(),
         metrics,
     })
+}
+
+/// `samples` with their ψ encoded by the run's tokenizer in memory, not cached, and the model's other inputs.
+fn encoded(
+    config: &RunConfig,
+    tokenizer: &DiscreteVae,
+    samples: &GraphDataset,
+    device: &Device,
+) -> crate::Result<PartDataset> {
+    let features = features_of(config, &config.gnn)?;
+    let grouped = group_dataset(samples, &config.tokenizer.model, config.tokenizer.seed).items;
+    let pooling = config.pooling.init();
+    let psi = encode_parts(tokenizer, &pooling, &grouped, 16, device, String::new());
+    Ok(PartDataset::new(samples, &psi, features))
 }
 
 fn count_objects(data: &GraphDataset) -> usize {
@@ -104,7 +108,6 @@ pub fn evaluate_data(
         gnn,
         names: table,
     } = TrainedRun::load(run_dir, device)?;
-    let features = features_of(&config, &config.gnn)?;
     if object_dirs(data)?.is_empty() {
         return Err(Error::Invalid {
             path: data.to_path_buf(),
@@ -119,10 +122,7 @@ pub fn evaluate_data(
     let samples = GraphDataset {
         samples: kept.into_iter().flat_map(|(_, s)| s).collect(),
     };
-    let grouped = group_dataset(&samples, &config.tokenizer.model, config.tokenizer.seed).items;
-    let pooling = config.pooling.init();
-    let psi = encode_parts(&tokenizer, &pooling, &grouped, 16, device, String::new());
-    let all = PartDataset::new(&samples, &psi, features);
+    let all = encoded(&config, &tokenizer, &samples, device)?;
     let table = Arc::new(table);
     let mut rows = vec![ReportRow {
         label: format!("all ({})", data.display()),
