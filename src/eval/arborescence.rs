@@ -13,8 +13,11 @@ pub fn decode_parents(n: usize, pairs: &[[u32; 2]], confidence: &[f32]) -> Vec<O
 }
 
 /// The parent of every node (`None` for the root) in the maximum spanning arborescence of `scores`, where
-/// `scores[i * n + j]` is the score of the edge i → j (i the parent). Every node is tried as the root and the best
-/// tree kept, so the root is decoded too. Non-finite scores are treated as impossible edges.
+/// `scores[i * n + j]` is the score of the edge i → j (i the parent). The root is decoded too: a virtual node
+/// joins every node by an edge whose penalty outweighs any difference between two trees, so the one arborescence
+/// from it that uses a single such edge is the best tree over every choice of root. That is one Edmonds run
+/// instead of one per root: 300 parts decode in well under a second, not minutes. Non-finite scores are
+/// impossible edges; when no single tree spans every node, no node gets a parent.
 ///
 /// # Shapes
 /// `scores`: [n, n] row-major (the diagonal is ignored); returns [n].
@@ -23,37 +26,30 @@ pub fn max_spanning_arborescence(n: usize, scores: &[f32]) -> Vec<Option<usize>>
     if n <= 1 {
         return vec![None; n];
     }
-    let mut best: Option<(f64, Vec<Option<usize>>)> = None;
-    for root in 0..n {
-        if let Some(parents) = arborescence_from(n, scores, root) {
-            let total: f64 = parents
-                .iter()
-                .enumerate()
-                .filter_map(|(j, p)| p.map(|i| scores[i * n + j] as f64))
-                .sum();
-            if best.as_ref().is_none_or(|(b, _)| total > *b) {
-                best = Some((total, parents));
-            }
-        }
-    }
-    best.map(|(_, p)| p).unwrap_or_else(|| vec![None; n])
-}
-
-/// Edmonds' algorithm for a fixed `root`: pick each node's best incoming edge, contract any cycle into one node
-/// with adjusted scores, recurse, then expand. `None` when some node cannot be reached.
-fn arborescence_from(n: usize, scores: &[f32], root: usize) -> Option<Vec<Option<usize>>> {
-    let edges: Vec<(usize, usize, f64)> = (0..n)
+    let mut edges: Vec<(usize, usize, f64)> = (0..n)
         .flat_map(|i| (0..n).map(move |j| (i, j)))
-        .filter(|&(i, j)| i != j && j != root && scores[i * n + j].is_finite())
+        .filter(|&(i, j)| i != j && scores[i * n + j].is_finite())
         .map(|(i, j)| (i, j, scores[i * n + j] as f64))
         .collect();
-    let chosen = edmonds(n, root, &edges)?;
+    let bound = edges.iter().map(|e| e.2.abs()).fold(0.0, f64::max);
+    // Two trees differ by less than 2 · n · bound; a second root edge costs more than that.
+    let penalty = 2.0 * n as f64 * (bound + 1.0) + 1.0;
+    let root = n;
+    edges.extend((0..n).map(|j| (root, j, -penalty)));
+    let Some(chosen) = edmonds(n + 1, root, &edges) else {
+        return vec![None; n];
+    };
     let mut parents = vec![None; n];
+    let mut roots = 0;
     for e in chosen {
         let (i, j, _) = edges[e];
-        parents[j] = Some(i);
+        if i == root {
+            roots += 1;
+        } else {
+            parents[j] = Some(i);
+        }
     }
-    Some(parents)
+    if roots == 1 { parents } else { vec![None; n] }
 }
 
 /// Returns the indices into `edges` of the arborescence rooted at `root` over nodes 0..n.
@@ -225,6 +221,63 @@ mod tests {
         s[edge(0, 2)] = 0.2;
         let parents = max_spanning_arborescence(n, &s);
         assert_eq!(parents, vec![None, Some(0), Some(1)]);
+    }
+
+    /// The best tree over every root, found by running Edmonds once per root: what the virtual root replaces.
+    fn every_root_in_turn(n: usize, scores: &[f32]) -> f64 {
+        (0..n)
+            .filter_map(|root| {
+                let edges: Vec<(usize, usize, f64)> = (0..n)
+                    .flat_map(|i| (0..n).map(move |j| (i, j)))
+                    .filter(|&(i, j)| i != j && j != root && scores[i * n + j].is_finite())
+                    .map(|(i, j)| (i, j, scores[i * n + j] as f64))
+                    .collect();
+                let chosen = edmonds(n, root, &edges)?;
+                Some(chosen.iter().map(|&e| edges[e].2).sum::<f64>())
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn one_virtual_root_matches_every_root_tried_in_turn() {
+        let mut state = 777u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as f32 / (1u64 << 31) as f32
+        };
+        for n in [6, 9, 14, 25] {
+            for _ in 0..10 {
+                // Logit-like scores, some edges impossible.
+                let s: Vec<f32> = (0..n * n)
+                    .map(|_| match next() {
+                        x if x < 0.1 => f32::NEG_INFINITY,
+                        x => (x - 0.5) * 20.0,
+                    })
+                    .collect();
+                let parents = max_spanning_arborescence(n, &s);
+                let want = every_root_in_turn(n, &s);
+                if want == f64::NEG_INFINITY {
+                    assert!(parents.iter().all(Option::is_none));
+                } else {
+                    assert_eq!(parents.iter().filter(|p| p.is_none()).count(), 1);
+                    let got = score(n, &s, &parents);
+                    assert!(
+                        (got - want).abs() < 1e-6 * want.abs().max(1.0),
+                        "n = {n}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn no_spanning_tree_leaves_every_node_without_a_parent() {
+        // Node 2 can be reached by no edge, and no tree rooted at 2 reaches 0 and 1 either: 2 has no edge out.
+        let inf = f32::NEG_INFINITY;
+        let s = [inf, 1.0, inf, 1.0, inf, inf, inf, inf, inf];
+        assert_eq!(max_spanning_arborescence(3, &s), vec![None; 3]);
     }
 
     #[test]
