@@ -51,8 +51,12 @@ fn batch(samples: &[PoseSamples], device: &Device) -> SdfBatch {
     }
 }
 
+/// The backend's generator is one per process: tests that initialise models from it take turns.
+static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn a_step_moves_only_the_codes_of_the_instances_in_the_batch() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let d = device();
     let mut model = AsdfConfig::new()
         .with_num_instances(4)
@@ -87,6 +91,7 @@ fn a_step_moves_only_the_codes_of_the_instances_in_the_batch() {
 
 #[test]
 fn test_time_fitting_recovers_a_planted_state_and_clamps_to_the_limits() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let d = device();
     let mut model = AsdfConfig::new()
         .with_num_instances(1)
@@ -151,6 +156,7 @@ fn test_time_fitting_recovers_a_planted_state_and_clamps_to_the_limits() {
 
 #[test]
 fn a_group_trains_on_the_learner_with_checkpoints_and_resumes() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     use artigraph::asset::synthetic::Category;
     use artigraph::sdf::SdfSamplesConfig;
     use artigraph::train::asdf::{AsdfDataset, AsdfTrainingConfig, train_asdf};
@@ -191,7 +197,7 @@ fn a_group_trains_on_the_learner_with_checkpoints_and_resumes() {
     assert_eq!(latest_checkpoint(&run), Some(2));
     assert!(run.join("asdf.bpk").is_file() && run.join("config.json").is_file());
     // A longer run resumes from epoch 2.
-    train_asdf(
+    let resumed = train_asdf(
         &run,
         &train,
         &valid,
@@ -202,6 +208,18 @@ fn a_group_trains_on_the_learner_with_checkpoints_and_resumes() {
     )
     .unwrap();
     assert_eq!(latest_checkpoint(&run), Some(3));
+    // At a constant learning rate, two epochs resumed to three are three epochs run at once, to the bit.
+    let whole = train_asdf(
+        &dir.path().join("whole"),
+        &train,
+        &valid,
+        2,
+        &config.with_num_epochs(3),
+        &d,
+        false,
+    )
+    .unwrap();
+    assert!(common::weight_bits(&whole) == common::weight_bits(&resumed));
 }
 
 #[test]

@@ -45,8 +45,12 @@ fn parts(count: usize, dim: usize) -> PartDataset {
     PartDataset { items }
 }
 
+/// The backend's RNG is one per process, so tests that seed it and initialise models take turns.
+static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn the_gnn_stage_trains_resumes_and_round_trips() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let d = DeviceChoice::Ndarray.device();
     let table = Arc::new(common::name_table());
     let (train, valid) = (parts(12, 8), parts(6, 8));
@@ -100,7 +104,77 @@ fn the_gnn_stage_trains_resumes_and_round_trips() {
 }
 
 #[test]
+fn a_resume_passes_over_a_torn_checkpoint_and_ends_bit_identical() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let d = DeviceChoice::Ndarray.device();
+    let table = Arc::new(common::name_table());
+    let (train, valid) = (parts(12, 8), parts(6, 8));
+    let config = GnnTrainingConfig::new()
+        .with_model(
+            MpnnConfig::new()
+                .with_input_dim(8)
+                .with_hidden(16)
+                .with_edge_hidden(16)
+                .with_iterations(1),
+        )
+        .with_num_epochs(3)
+        .with_batch_size(4);
+    let run = |dir: &std::path::Path, resume: bool| {
+        train_gnn(dir, &train, &valid, table.clone(), &config, &d, resume).unwrap()
+    };
+    let (whole, torn) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let reference = common::weight_bits(&run(whole.path(), false));
+    run(torn.path(), false);
+    // A kill while epoch 3's records were written: its model record is cut short and the result is missing.
+    let model = torn.path().join("checkpoint/model-3.bpk");
+    let bytes = std::fs::read(&model).unwrap();
+    std::fs::write(&model, &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::remove_file(torn.path().join("gnn.bpk")).unwrap();
+    assert_eq!(latest_checkpoint(torn.path()), Some(2));
+    assert!(common::weight_bits(&run(torn.path(), true)) == reference);
+}
+
+/// A disk that fills while epoch 2's model record is written: `/dev/full` stands in for the full disk at that one
+/// file. Training stops with an error naming the record, leaves no record of epoch 2 and no `gnn.bpk`, and once
+/// there is room a resume ends where an uninterrupted run does.
+#[test]
+fn a_full_disk_stops_training_with_an_error_and_leaves_no_torn_checkpoint() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let d = DeviceChoice::Ndarray.device();
+    let table = Arc::new(common::name_table());
+    let (train, valid) = (parts(12, 8), parts(6, 8));
+    let config = GnnTrainingConfig::new()
+        .with_model(
+            MpnnConfig::new()
+                .with_input_dim(8)
+                .with_hidden(16)
+                .with_edge_hidden(16)
+                .with_iterations(1),
+        )
+        .with_num_epochs(3)
+        .with_batch_size(4);
+    let run = |dir: &std::path::Path, resume: bool| {
+        train_gnn(dir, &train, &valid, table.clone(), &config, &d, resume)
+    };
+    let (whole, full) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let reference = common::weight_bits(&run(whole.path(), false).unwrap());
+
+    let checkpoints = full.path().join("checkpoint");
+    std::fs::create_dir_all(&checkpoints).unwrap();
+    std::os::unix::fs::symlink("/dev/full", checkpoints.join(".model-2.bpk.tmp")).unwrap();
+    let err = run(full.path(), false).unwrap_err().to_string();
+    assert!(err.contains("model-2.bpk"), "{err}");
+    assert!(!checkpoints.join("model-2.bpk").exists());
+    assert!(!checkpoints.join(".model-2.bpk.tmp").exists());
+    assert!(!full.path().join("gnn.bpk").exists());
+    assert_eq!(latest_checkpoint(full.path()), Some(1));
+
+    assert!(common::weight_bits(&run(full.path(), true).unwrap()) == reference);
+}
+
+#[test]
 fn the_live_batch_figures_match_the_reported_metrics() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     use artigraph::eval::batch_metrics::batch_figures;
     use artigraph::eval::metrics::{MetricsAccumulator, ObjectPrediction};
     use artigraph::graph::GraphBatcher;

@@ -3,13 +3,16 @@
 
 use artigraph::device::DeviceChoice;
 use artigraph::rl::door_cloud::PerceptionStats;
+use artigraph::rl::door_env::observation_dim;
 use artigraph::rl::door_env::{DoorConfig, Setting};
 use artigraph::rl::replay::{ReplayBuffer, Transition};
 use artigraph::rl::run::{
-    EpisodeRecord, Progress, RlConfig, Table2Row, curve_csv, evaluate, plot_runs, table2_markdown,
-    train,
+    ACTION_DIM, EpisodeRecord, Progress, RlConfig, Table2Row, curve_csv, evaluate, plot_runs,
+    table2_markdown, train,
 };
-use artigraph::rl::sac::SacConfig;
+use artigraph::rl::sac::{Sac, SacConfig};
+
+mod common;
 
 fn tiny(episodes: usize) -> RlConfig {
     RlConfig::new()
@@ -28,8 +31,12 @@ fn tiny(episodes: usize) -> RlConfig {
         })
 }
 
+/// The backend's generator is one per process, and agents are initialised from it: tests that make them take turns.
+static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn a_run_resumes_where_it_stopped_and_refuses_another_config() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let device = DeviceChoice::Flex.device();
@@ -64,11 +71,57 @@ fn a_run_resumes_where_it_stopped_and_refuses_another_config() {
     assert_eq!(result.trials, 2);
     assert!(result.successes <= 2);
     // A broken buffer file is an error that names it, not a panic.
-    std::fs::write(run.join("buffer.bin"), b"short").unwrap();
+    std::fs::write(run.join("buffer-3.bin"), b"short").unwrap();
     let err = train(&run, &tiny(4), &device, true)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("buffer.bin"), "{err}");
+    assert!(err.contains("buffer-3.bin"), "{err}");
+}
+
+/// The rewards and the final actor of a run, which must not depend on where it was stopped.
+fn outcome(
+    run: &std::path::Path,
+    progress: &Progress,
+    device: &burn::prelude::Device,
+) -> (Vec<u64>, Vec<u32>) {
+    let config = tiny(0);
+    let agent = Sac::load(
+        config.sac,
+        observation_dim(config.setting),
+        ACTION_DIM,
+        device,
+        0,
+        &progress.agent_dir(run),
+    )
+    .unwrap();
+    let rewards = progress
+        .episodes
+        .iter()
+        .map(|e| e.reward.to_bits())
+        .collect();
+    (rewards, common::weight_bits(&agent.actor))
+}
+
+#[test]
+fn a_run_stopped_at_any_episode_resumes_to_the_same_agent() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let device = DeviceChoice::Flex.device();
+    let whole = dir.path().join("whole");
+    let reference = train(&whole, &tiny(4), &device, true).unwrap();
+    let reference = outcome(&whole, &reference, &device);
+
+    let stopped = dir.path().join("stopped");
+    train(&stopped, &tiny(2), &device, true).unwrap();
+    // A kill while episode 3's checkpoint was written: its agent folder is there, half-written, and progress.json
+    // still names episode 2's.
+    std::fs::create_dir_all(stopped.join("agent-3")).unwrap();
+    std::fs::write(stopped.join("agent-3/actor.bpk"), b"torn").unwrap();
+    let resumed = train(&stopped, &tiny(4), &device, true).unwrap();
+    assert!(outcome(&stopped, &resumed, &device) == reference);
+    // Only the last checkpoint's files are kept.
+    assert!(stopped.join("agent-4").is_dir() && stopped.join("buffer-4.bin").is_file());
+    assert!(!stopped.join("agent-3").exists() && !stopped.join("buffer-2.bin").exists());
 }
 
 #[test]
@@ -104,6 +157,7 @@ fn the_curve_and_table2_carry_their_figures() {
             .collect(),
         env_steps: 6000,
         updates: 5000,
+        snapshot: None,
     };
     let csv = curve_csv(&progress);
     let last = csv.lines().last().unwrap();

@@ -18,14 +18,19 @@ impl TriMesh {
     /// Reads an OBJ file's faces, triangulated. Materials, normals and texture coordinates are ignored: the
     /// real objects name `.mtl` files that were not kept.
     pub fn load_obj(path: &Path) -> Result<Self> {
-        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::parse_obj(path, &bytes)
+    }
+
+    /// [`load_obj`](Self::load_obj) on bytes already read; `path` names the file in errors.
+    pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Self> {
         let options = tobj::LoadOptions {
             triangulate: true,
             single_index: false,
             ignore_points: true,
             ignore_lines: true,
         };
-        let (models, _materials) = tobj::load_obj_buf(&mut BufReader::new(file), &options, |_| {
+        let (models, _materials) = tobj::load_obj_buf(&mut BufReader::new(bytes), &options, |_| {
             Err(tobj::LoadError::OpenFileFailed)
         })
         .map_err(|e| Error::Mesh {

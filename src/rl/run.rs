@@ -60,6 +60,28 @@ pub struct Progress {
     pub episodes: Vec<EpisodeRecord>,
     pub env_steps: usize,
     pub updates: usize,
+    /// The episode count the agent and buffer files of this checkpoint are numbered with (`agent-N/`,
+    /// `buffer-N.bin`); absent in runs written before, whose files are `agent/` and `buffer.bin`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshot: Option<usize>,
+}
+
+impl Progress {
+    /// The agent folder of this checkpoint in the run folder `dir`.
+    pub fn agent_dir(&self, dir: &Path) -> PathBuf {
+        match self.snapshot {
+            Some(n) => dir.join(format!("agent-{n}")),
+            None => dir.join("agent"),
+        }
+    }
+
+    /// The replay buffer file of this checkpoint in the run folder `dir`.
+    pub fn buffer_file(&self, dir: &Path) -> PathBuf {
+        match self.snapshot {
+            Some(n) => dir.join(format!("buffer-{n}.bin")),
+            None => dir.join("buffer.bin"),
+        }
+    }
 }
 
 fn json_error(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -114,19 +136,42 @@ fn run_curve(config: &RlConfig, progress: &Progress) -> Curve {
     }
 }
 
-/// Writes the agent, buffer and progress: the agent first, `progress.json` last, so a kill between them resumes
-/// from the previous checkpoint's episode count with newer weights, never from a half-written file.
+/// Writes a checkpoint: the agent and buffer under names numbered by the episode count, then `progress.json`,
+/// which names them, atomically and last. A kill at any moment leaves the previous `progress.json` with the files
+/// it names, so a resume always starts from one consistent checkpoint; the older files go once the new one is in.
 fn checkpoint(
     dir: &Path,
     agent: &Sac,
     buffer: &ReplayBuffer,
-    progress: &Progress,
+    progress: &mut Progress,
 ) -> crate::Result<()> {
-    let agent_dir = dir.join("agent");
-    agent.save(&agent_dir)?;
-    write_atomic(&dir.join("buffer.bin"), &buffer.to_bytes())?;
+    let before = progress.snapshot;
+    progress.snapshot = Some(progress.episodes.len());
+    agent.save(&progress.agent_dir(dir))?;
+    write_atomic(&progress.buffer_file(dir), &buffer.to_bytes())?;
     write_atomic(&dir.join("curve.csv"), curve_csv(progress).as_bytes())?;
-    write_json(&dir.join("progress.json"), progress)
+    write_json(&dir.join("progress.json"), progress)?;
+    if before != progress.snapshot {
+        let old = Progress {
+            snapshot: before,
+            ..Progress::default()
+        };
+        let agent_dir = old.agent_dir(dir);
+        if agent_dir.exists() {
+            std::fs::remove_dir_all(&agent_dir).map_err(|e| Error::io(&agent_dir, e))?;
+        }
+        let buffer_file = old.buffer_file(dir);
+        if buffer_file.exists() {
+            std::fs::remove_file(&buffer_file).map_err(|e| Error::io(&buffer_file, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// The seed of episode `episode`'s draws (warm-up actions, policy noise, replay batches): a function of the run's
+/// seed and the episode alone, so that a run resumed at an episode draws what an uninterrupted one does.
+fn episode_seed(seed: u64, episode: usize) -> u64 {
+    crate::train::loader::step_seed(seed ^ 0x5eed, episode)
 }
 
 /// Trains (or resumes) the run in `dir` up to `config.episodes`. A folder holding another config is an error.
@@ -142,10 +187,11 @@ pub fn train(
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     bar.set_position(progress.episodes.len() as u64);
-    let mut rng =
-        StdRng::seed_from_u64(config.seed ^ 0x5eed_u64.wrapping_add(progress.updates as u64));
     while progress.episodes.len() < config.episodes {
         let start = Instant::now();
+        let seed = episode_seed(config.seed, progress.episodes.len());
+        agent.reseed(seed);
+        let mut rng = StdRng::seed_from_u64(seed.rotate_left(17));
         let (reward, success) = run_episode(
             dir,
             config,
@@ -165,7 +211,7 @@ pub fn train(
         if progress.episodes.len() % config.checkpoint_every.max(1) == 0
             || progress.episodes.len() == config.episodes
         {
-            checkpoint(dir, &agent, &buffer, &progress)?;
+            checkpoint(dir, &agent, &buffer, &mut progress)?;
         }
     }
     bar.finish_and_clear();
@@ -207,19 +253,19 @@ fn open_run(
         });
     }
     let progress: Progress = read_json(&dir.join("progress.json"))?;
-    let resumed = progress.episodes.len() as u64;
+    // The agent's generator is reseeded at every episode, so the seed given here is never drawn from.
     let agent = Sac::load(
         config.sac.clone(),
         obs_dim,
         ACTION_DIM,
         device,
-        config.seed.wrapping_mul(1_000_003).wrapping_add(resumed),
-        &dir.join("agent"),
+        config.seed,
+        &progress.agent_dir(dir),
     )?;
-    let bytes =
-        std::fs::read(dir.join("buffer.bin")).map_err(|e| Error::io(dir.join("buffer.bin"), e))?;
+    let buffer_file = progress.buffer_file(dir);
+    let bytes = std::fs::read(&buffer_file).map_err(|e| Error::io(&buffer_file, e))?;
     let buffer = ReplayBuffer::from_bytes(&bytes).map_err(|problem| Error::Invalid {
-        path: dir.join("buffer.bin"),
+        path: buffer_file.clone(),
         problem,
     })?;
     Ok((agent, buffer, progress))
@@ -324,13 +370,20 @@ pub fn evaluate_with(
                 .into(),
         });
     }
+    // A run's last checkpoint, or a bare `agent/` beside the config (a policy copied out of its run).
+    let progress_file = dir.join("progress.json");
+    let agent_dir = if progress_file.exists() {
+        read_json::<Progress>(&progress_file)?.agent_dir(dir)
+    } else {
+        dir.join("agent")
+    };
     let mut agent = Sac::load(
         config.sac.clone(),
         observation_dim(config.setting),
         ACTION_DIM,
         device,
         0,
-        &dir.join("agent"),
+        &agent_dir,
     )?;
     let bar = crate::progress::bar(trials as u64, "trials");
     if quiet {
@@ -633,6 +686,7 @@ mod tests {
                 .collect(),
             env_steps: 3,
             updates: 1,
+            snapshot: Some(4),
         };
         write_json(&path, &progress).unwrap();
         let back: Progress = read_json(&path).unwrap();

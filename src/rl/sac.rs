@@ -239,6 +239,8 @@ impl Sac {
         device: &Device,
         seed: u64,
     ) -> Self {
+        // The initial weights come from the backend's generator: seeded here, a run repeats per seed.
+        device.seed(seed);
         let train = device.clone().autodiff();
         let actor = Actor::new(obs_dim, action_dim, config.hidden, &train);
         let critic = Critic::new(obs_dim, action_dim, config.hidden, &train);
@@ -289,6 +291,12 @@ impl Sac {
         }
         values.truncate(n);
         Tensor::from_data(TensorData::new(values, [batch, self.action_dim]), device)
+    }
+
+    /// Restarts the agent's generator from `seed` (each episode's own), so that a resumed run draws what an
+    /// uninterrupted one does.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = StdRng::seed_from_u64(seed);
     }
 
     /// A uniformly random action, for warm-up.

@@ -31,12 +31,17 @@ impl Scan {
     /// `label_field` or the first of [`LABEL_FIELDS`] present. Every bad file is one error naming it.
     pub fn read(path: &Path, label_field: Option<&str>) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(path, &bytes, label_field)
+    }
+
+    /// [`read`](Self::read) on bytes already read; `path` names the file in errors.
+    pub fn parse(path: &Path, bytes: &[u8], label_field: Option<&str>) -> Result<Self> {
         let (points, labels) = if bytes.is_empty() {
             return Err(invalid(path, "the file is empty"));
         } else if bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n") {
-            ply::read(path, &bytes, label_field)?
+            ply::read(path, bytes, label_field)?
         } else {
-            text::read(path, &bytes)?
+            text::read(path, bytes)?
         };
         let scan = Self {
             path: path.to_path_buf(),

@@ -17,7 +17,8 @@ use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 use rand::{RngExt, SeedableRng};
 
-use super::learner::{latest_checkpoint, resume_and_render};
+use super::learner::{latest_checkpoint, resume_and_render, trained};
+use super::loader::shuffled_loader;
 use crate::atomic::{save_module_atomic, write_atomic};
 use crate::cloud::{SurfaceModel, sample_state};
 use crate::error::Error;
@@ -178,6 +179,12 @@ impl AsdfBatcher {
             draws: Arc::new(AtomicU64::new(0)),
         }
     }
+
+    /// The same batcher after `draws` batches, where a resumed run's next batch is drawn.
+    pub fn after(self, draws: usize) -> Self {
+        self.draws.store(draws as u64, Ordering::Relaxed);
+        self
+    }
 }
 
 impl Batcher<AsdfItem, SdfBatch> for AsdfBatcher {
@@ -282,30 +289,34 @@ pub fn train_asdf(
     let config = config.for_data(num_instances, train.num_joints());
     write_atomic(&dir.join("config.json"), config.to_string().as_bytes())?;
     device.seed(config.seed);
-    let loader_train =
-        DataLoaderBuilder::new(AsdfBatcher::new(config.samples_per_pose, config.seed))
-            .batch_size(config.batch_size)
-            .shuffle(config.seed)
-            .num_workers(1)
-            .build(train.clone());
-    let loader_valid =
-        DataLoaderBuilder::new(AsdfBatcher::new(config.samples_per_pose, config.seed + 1))
-            .batch_size(config.batch_size)
-            .num_workers(1)
-            .build(valid.clone());
     let checkpoint = if resume { latest_checkpoint(dir) } else { None };
+    let done = checkpoint.unwrap_or(0);
+    let steps = |data: &AsdfDataset| data.items.len().div_ceil(config.batch_size.max(1));
+    let loader_train = shuffled_loader(
+        AsdfBatcher::new(config.samples_per_pose, config.seed).after(done * steps(train)),
+        config.batch_size,
+        config.seed,
+        done,
+        train.clone(),
+    );
+    let loader_valid = DataLoaderBuilder::new(
+        AsdfBatcher::new(config.samples_per_pose, config.seed + 1).after(done * steps(valid)),
+    )
+    .batch_size(config.batch_size)
+    .num_workers(1)
+    .build(valid.clone());
     let training = SupervisedTraining::new(dir, loader_train, loader_valid)
         .metrics((LossMetric::new(),))
-        .with_default_checkpointers()
         .num_epochs(config.num_epochs)
         .summary();
-    let training = resume_and_render(training, checkpoint);
+    let training = resume_and_render(training, dir, checkpoint);
     let model = config.model.init(&device.clone().autodiff());
     let result = training.launch(Learner::new(
         model,
         crate::ops::adam_optimizer(&config.optimizer),
         config.learning_rate,
     ));
-    save_module_atomic(result.model.clone(), &dir.join(ASDF_FILE))?;
-    Ok(result.model)
+    let model = trained(result, dir)?;
+    save_module_atomic(model.clone(), &dir.join(ASDF_FILE))?;
+    Ok(model)
 }

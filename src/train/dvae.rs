@@ -10,7 +10,8 @@ use burn::prelude::*;
 use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 
-use super::learner::{latest_checkpoint, resume_and_render};
+use super::learner::{latest_checkpoint, resume_and_render, trained};
+use super::loader::shuffled_loader;
 use super::metrics::{CdL1Input, KlInput, ScalarMetric, TokensInput, TokensUsedMetric};
 use super::tokens::{
     GroupedCloud, GroupedDataset, Schedule, TokenizerBatch, TokenizerBatcher, grouped_tensors,
@@ -108,6 +109,9 @@ impl Adaptor<TokensInput> for TokenizerStepOutput {
 
 impl DiscreteVae {
     fn step_output(&self, batch: &TokenizerBatch, train: bool) -> TokenizerStepOutput {
+        if let Some(seed) = batch.noise_seed {
+            batch.input.neighbourhoods.device().seed(seed);
+        }
         let output = if train {
             self.forward(&batch.input, batch.temperature, batch.hard)
         } else {
@@ -236,14 +240,14 @@ pub fn pretrain_tokenizer(
         done_steps,
     ));
     device.seed(config.seed);
-    let loader_train = DataLoaderBuilder::new(
-        TokenizerBatcher::train(schedule.clone(), config.straight_through)
+    let loader_train = shuffled_loader(
+        TokenizerBatcher::train(schedule.clone(), config.straight_through, config.seed)
             .with_entropy_weight(config.entropy_weight),
-    )
-    .batch_size(config.batch_size)
-    .shuffle(config.seed)
-    .num_workers(1)
-    .build(train.clone());
+        config.batch_size,
+        config.seed,
+        checkpoint.unwrap_or(0),
+        train.clone(),
+    );
     let loader_valid = DataLoaderBuilder::new(
         TokenizerBatcher::valid(schedule).with_entropy_weight(config.entropy_weight),
     )
@@ -258,10 +262,9 @@ pub fn pretrain_tokenizer(
             ScalarMetric::<KlInput>::new("KL", 1.0, false),
         ))
         .metric_valid_numeric(TokensUsedMetric::default())
-        .with_default_checkpointers()
         .num_epochs(config.num_epochs)
         .summary();
-    let training = resume_and_render(training, checkpoint);
+    let training = resume_and_render(training, dir, checkpoint);
     let model = config.model.init(&device.clone().autodiff());
     let result = training.launch(Learner::new(
         model,
@@ -270,7 +273,7 @@ pub fn pretrain_tokenizer(
     ));
 
     let path = dir.join(TOKENIZER_FILE);
-    save_module_atomic(result.model, &path)?;
+    save_module_atomic(trained(result, dir)?, &path)?;
 
     let model = load_tokenizer(&path, &config.model, device)?;
     let mut report = evaluate_tokenizer(&model, valid, config.batch_size, device);

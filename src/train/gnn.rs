@@ -14,7 +14,8 @@ use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 
 use super::embeddings::PartEmbeddings;
-use super::learner::{latest_checkpoint, resume_and_render};
+use super::learner::{latest_checkpoint, resume_and_render, trained};
+use super::loader::shuffled_loader;
 use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
 use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry_with, part_geometry};
@@ -451,12 +452,15 @@ pub fn train_gnn(
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_atomic(&dir.join("config.json"), config.to_string().as_bytes())?;
     device.seed(config.seed);
+    let checkpoint = if resume { latest_checkpoint(dir) } else { None };
     let batcher = DecomposerBatcher::new(table, config.model.input_dim + config.model.geometry_dim);
-    let loader_train = DataLoaderBuilder::new(batcher.clone())
-        .batch_size(config.batch_size)
-        .shuffle(config.seed)
-        .num_workers(1)
-        .build(train.clone());
+    let loader_train = shuffled_loader(
+        batcher.clone(),
+        config.batch_size,
+        config.seed,
+        checkpoint.unwrap_or(0),
+        train.clone(),
+    );
     let loader_valid = DataLoaderBuilder::new(batcher)
         .batch_size(config.batch_size)
         .num_workers(1)
@@ -480,11 +484,9 @@ pub fn train_gnn(
             ScalarMetric::<AxisLoss>::new("L_axis", 1.0, false),
             ScalarMetric::<PivotLoss>::new("L_pivot", 1.0, false),
         ))
-        .with_default_checkpointers()
         .num_epochs(config.num_epochs)
         .summary();
-    let checkpoint = if resume { latest_checkpoint(dir) } else { None };
-    let training = resume_and_render(training, checkpoint);
+    let training = resume_and_render(training, dir, checkpoint);
     let model = GnnModel::new(
         config.model.init(&device.clone().autodiff()),
         &config.weights,
@@ -506,7 +508,7 @@ pub fn train_gnn(
         scheduler,
     ));
     let path = dir.join(GNN_FILE);
-    save_module_atomic(result.model, &path)?;
+    save_module_atomic(trained(result, dir)?, &path)?;
     load_gnn(&path, config, device)
 }
 

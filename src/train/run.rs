@@ -12,6 +12,7 @@ use super::embeddings::{PartEmbeddings, cache_key, cached_part_embeddings};
 use super::gnn::{
     Features, GNN_FILE, GnnModel, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn,
 };
+use super::learner::finished;
 use crate::asset::synthetic::{Category, instance_id, write_dataset};
 use crate::asset::{load_object, object_dirs};
 use crate::atomic::write_atomic;
@@ -196,16 +197,26 @@ pub fn ensure_tokenizer(
             write_atomic(&dir.join(file), &bytes)?;
         }
     }
-    if path.exists() && (!resume || config.tokenizer_run.is_some()) {
+    let report_path = dir.join(REPORT_FILE);
+    let read_report = || -> crate::Result<TokenizerReport> {
+        serde_json::from_str(&crate::error::read_to_string(&report_path)?).map_err(|e| {
+            Error::Json {
+                path: report_path.clone(),
+                message: e.to_string(),
+            }
+        })
+    };
+    // An own tokenizer is done once its report carries the floor, the last thing the stage writes: a run killed
+    // before that redoes what is missing. A shared one is taken as it is.
+    let report = if config.tokenizer_run.is_some() {
+        Some(read_report()?)
+    } else if finished(&dir, &path, config.tokenizer.num_epochs, resume) {
+        read_report().ok().filter(|r| r.cd_l1_floor.is_some())
+    } else {
+        None
+    };
+    if let Some(report) = report {
         let model = load_tokenizer(&path, &config.tokenizer.model, device)?;
-        let report_path = dir.join(REPORT_FILE);
-        let report =
-            serde_json::from_str(&crate::error::read_to_string(&report_path)?).map_err(|e| {
-                Error::Json {
-                    path: report_path,
-                    message: e.to_string(),
-                }
-            })?;
         println!("tokenizer: reusing {}", path.display());
         return Ok((model, report));
     }
@@ -418,7 +429,7 @@ pub fn ensure_gnn_in(
     let valid = PartDataset::new(&parts.splits.valid, &parts.valid, features);
     let test = PartDataset::new(&parts.splits.test, &parts.test, features);
     let path = dir.join(GNN_FILE);
-    let model = if path.exists() && !resume {
+    let model = if finished(dir, &path, gnn.num_epochs, resume) {
         load_gnn(&path, gnn, device)?
     } else {
         train_gnn(dir, &train, &valid, table.clone(), gnn, device, resume)?

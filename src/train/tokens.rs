@@ -7,6 +7,7 @@ use burn::data::dataloader::batcher::Batcher;
 use burn::data::dataset::{Dataset, DatasetError};
 use burn::prelude::*;
 
+use super::loader::step_seed;
 use crate::cloud::{Grouping, GroupingConfig, knn};
 use crate::graph::stable_hash;
 use crate::model::dvae::{GroupedClouds, cosine_schedule};
@@ -121,9 +122,9 @@ impl Schedule {
         )
     }
 
-    /// The values for the next batch, advancing the step.
-    pub fn next(&self) -> (f64, f64) {
-        self.at(self.step.fetch_add(1, Ordering::Relaxed))
+    /// The next batch's step, advancing the count.
+    pub fn advance(&self) -> usize {
+        self.step.fetch_add(1, Ordering::Relaxed)
     }
 
     /// The values at the end of training, used for validation.
@@ -140,22 +141,26 @@ pub struct TokenizerBatch {
     pub entropy_weight: Option<f64>,
     /// One-hot samples with straight-through gradients.
     pub hard: bool,
+    /// The seed the step's Gumbel noise is drawn from, a function of the run's seed and the step (training
+    /// batches only), so that a resumed run draws the noise an uninterrupted one would.
+    pub noise_seed: Option<u64>,
 }
 
 /// Batches grouped clouds; training batchers advance the schedule, validation ones hold it at its end.
 #[derive(Debug, Clone)]
 pub struct TokenizerBatcher {
     schedule: Arc<Schedule>,
-    advance: bool,
+    /// The run's seed on training batchers, which advance the schedule; `None` on validation ones.
+    seed: Option<u64>,
     hard: bool,
     entropy_weight: Option<f64>,
 }
 
 impl TokenizerBatcher {
-    pub fn train(schedule: Arc<Schedule>, hard: bool) -> Self {
+    pub fn train(schedule: Arc<Schedule>, hard: bool, seed: u64) -> Self {
         Self {
             schedule,
-            advance: true,
+            seed: Some(seed),
             hard,
             entropy_weight: None,
         }
@@ -164,7 +169,7 @@ impl TokenizerBatcher {
     pub fn valid(schedule: Arc<Schedule>) -> Self {
         Self {
             schedule,
-            advance: false,
+            seed: None,
             hard: true,
             entropy_weight: None,
         }
@@ -181,10 +186,10 @@ impl TokenizerBatcher {
 
 impl Batcher<GroupedCloud, TokenizerBatch> for TokenizerBatcher {
     fn batch(&self, items: Vec<GroupedCloud>, device: &Device) -> TokenizerBatch {
-        let (temperature, kl_weight) = if self.advance {
-            self.schedule.next()
-        } else {
-            self.schedule.end()
+        let step = self.seed.map(|seed| (self.schedule.advance(), seed));
+        let (temperature, kl_weight) = match step {
+            Some((step, _)) => self.schedule.at(step),
+            None => self.schedule.end(),
         };
         TokenizerBatch {
             input: grouped_tensors(&items, device),
@@ -192,6 +197,7 @@ impl Batcher<GroupedCloud, TokenizerBatch> for TokenizerBatcher {
             kl_weight,
             entropy_weight: self.entropy_weight,
             hard: self.hard,
+            noise_seed: step.map(|(step, seed)| step_seed(seed, step)),
         }
     }
 }

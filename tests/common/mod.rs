@@ -114,3 +114,21 @@ pub fn tiny_run_config(dir: &Path) -> artigraph::train::run::RunConfig {
     c.gnn.batch_size = 4;
     c
 }
+
+/// Every float parameter of `module`, as bits in visiting order: equal only when the weights are bit for bit
+/// equal (a record's bytes also hold per-process parameter ids, so files of equal weights differ).
+pub fn weight_bits<M: burn::module::Module>(module: &M) -> Vec<u32> {
+    struct Bits(Vec<u32>);
+    impl burn::module::ModuleVisitor for Bits {
+        fn visit_float<const D: usize>(
+            &mut self,
+            param: &burn::module::Param<burn::prelude::Tensor<D>>,
+        ) {
+            let values: Vec<f32> = param.val().into_data().try_to_vec_as().unwrap();
+            self.0.extend(values.iter().map(|v| v.to_bits()));
+        }
+    }
+    let mut bits = Bits(Vec::new());
+    module.visit(&mut bits);
+    bits.0
+}
