@@ -31,6 +31,9 @@ pub struct BenchResult {
     /// The figure the case reports, in `unit`.
     pub value: f64,
     pub unit: String,
+    /// The process's peak resident memory over the case, in MiB, where the case measures it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_mib: Option<f64>,
 }
 
 /// Repetitions after `warmup` untimed ones.
@@ -140,6 +143,7 @@ pub fn mpnn_train(choice: DeviceChoice, iterations: usize, repeats: Repeats) -> 
         seconds,
         value: graphs as f64 / seconds,
         unit: "graphs/s".into(),
+        peak_mib: None,
     }
 }
 
@@ -160,6 +164,7 @@ pub fn mpnn_infer(choice: DeviceChoice, repeats: Repeats) -> BenchResult {
         seconds,
         value: seconds * 1e3,
         unit: "ms/object".into(),
+        peak_mib: None,
     }
 }
 
@@ -218,6 +223,7 @@ pub fn dvae_train(
         seconds,
         value: clouds.len() as f64 / seconds,
         unit: "clouds/s".into(),
+        peak_mib: None,
     }
 }
 
@@ -245,6 +251,7 @@ pub fn data(repeats: Repeats) -> BenchResult {
         seconds,
         value: 1.0 / seconds,
         unit: "clouds/s".into(),
+        peak_mib: None,
     }
 }
 
@@ -265,10 +272,32 @@ pub fn decompose(
     let names = NameTable::load(std::path::Path::new(&config.parts_data.name_table))?;
     let decomposer = Decomposer::with_initial_weights(config, names, &device);
     let cloud = four_part_cloud()?;
+    let (seconds, mean) = time_decompose(&decomposer, &cloud, repeats)?;
+    let which = if paper { "paper tokenizer" } else { "default" };
+    Ok((
+        BenchResult {
+            case: format!("decompose ({which})"),
+            device: format!("{choice:?}").to_lowercase(),
+            shape: format!("1024 points, 4 parts; ms: {}", stage_ms(&mean)),
+            seconds,
+            value: seconds * 1e3,
+            unit: "ms/object".into(),
+            peak_mib: None,
+        },
+        mean,
+    ))
+}
+
+/// Seconds per decomposition of `cloud`, and the mean seconds of each stage.
+fn time_decompose(
+    decomposer: &Decomposer,
+    cloud: &PartCloud,
+    repeats: Repeats,
+) -> crate::Result<(f64, StageTimes)> {
     let mut total = StageTimes::default();
     let mut runs = 0usize;
     let mut failure = None;
-    let seconds = time(repeats, || match decomposer.decompose_timed(&cloud) {
+    let seconds = time(repeats, || match decomposer.decompose_timed(cloud) {
         Ok((_, t)) => {
             runs += 1;
             total.prepare += t.prepare;
@@ -292,25 +321,75 @@ pub fn decompose(
         message_passing: total.message_passing / n,
         decode: total.decode / n,
     };
-    let which = if paper { "paper tokenizer" } else { "default" };
-    Ok((
-        BenchResult {
-            case: format!("decompose ({which})"),
-            device: format!("{choice:?}").to_lowercase(),
-            shape: format!(
-                "1024 points, 4 parts; ms: grouping {:.1}, encode {:.1}, pooling {:.1}, mpnn {:.1}, other {:.1}",
-                mean.grouping * 1e3,
-                mean.encode * 1e3,
-                mean.pooling * 1e3,
-                mean.message_passing * 1e3,
-                (mean.prepare + mean.decode) * 1e3
-            ),
-            seconds,
-            value: seconds * 1e3,
-            unit: "ms/object".into(),
-        },
-        mean,
-    ))
+    Ok((seconds, mean))
+}
+
+fn stage_ms(t: &StageTimes) -> String {
+    format!(
+        "grouping {:.1}, encode {:.1}, pooling {:.1}, mpnn {:.1}, decode {:.1}, other {:.1}",
+        t.grouping * 1e3,
+        t.encode * 1e3,
+        t.pooling * 1e3,
+        t.message_passing * 1e3,
+        t.decode * 1e3,
+        t.prepare * 1e3
+    )
+}
+
+/// The part counts of the scaling rows: real objects reach 116 parts (Keyboard).
+pub const SCALING_PARTS: [usize; 4] = [4, 16, 64, 128];
+
+/// decompose (N parts): the default run's shapes on a cloud of `parts` separated blobs of 64 points each, with the
+/// complete candidate graph of N(N−1) ordered pairs, and the peak memory over the case.
+pub fn decompose_parts(
+    choice: DeviceChoice,
+    parts: usize,
+    repeats: Repeats,
+) -> crate::Result<BenchResult> {
+    crate::progress::reset_peak_memory();
+    let device = choice.device();
+    let config = RunConfig::new();
+    let names = NameTable::load(std::path::Path::new(&config.parts_data.name_table))?;
+    let decomposer = Decomposer::with_initial_weights(config, names, &device);
+    let cloud = blob_cloud(parts, 64);
+    let (seconds, mean) = time_decompose(&decomposer, &cloud, repeats)?;
+    let peak_mib = crate::progress::peak_memory_bytes().map(|b| b as f64 / (1u64 << 20) as f64);
+    Ok(BenchResult {
+        case: format!("decompose ({parts} parts)"),
+        device: format!("{choice:?}").to_lowercase(),
+        shape: format!(
+            "{} points, {} pairs; ms: {}; peak {}",
+            cloud.points.len(),
+            parts * (parts - 1),
+            stage_ms(&mean),
+            peak_mib.map_or("?".into(), |m| format!("{m:.0} MiB"))
+        ),
+        seconds,
+        value: seconds * 1e3,
+        unit: "ms/object".into(),
+        peak_mib,
+    })
+}
+
+/// `parts` blobs of `per_part` points on a grid 0.3 apart, each a jittered sphere shell of radius 0.08.
+fn blob_cloud(parts: usize, per_part: usize) -> PartCloud {
+    let mut cloud = PartCloud::default();
+    let side = (parts as f64).cbrt().ceil() as usize;
+    for k in 0..parts {
+        let centre = [k % side, k / side % side, k / (side * side)].map(|c| c as f32 * 0.3);
+        for i in 0..per_part {
+            // A Fibonacci sphere: evenly spread, and the same on every run.
+            let t = (i as f32 + 0.5) / per_part as f32;
+            let (z, phi) = (1.0 - 2.0 * t, i as f32 * 2.399_963);
+            let r = (1.0 - z * z).sqrt() * 0.08;
+            let p = [r * phi.cos(), r * phi.sin(), z * 0.08];
+            cloud.push(
+                [centre[0] + p[0], centre[1] + p[1], centre[2] + p[2]],
+                k as u32,
+            );
+        }
+    }
+    cloud
 }
 
 /// A captured cabinet with exactly four parts, in object units.
@@ -341,11 +420,12 @@ fn four_part_cloud() -> crate::Result<PartCloud> {
 }
 
 /// The cases, by name: `cases` selects some (all when empty).
-pub const CASES: [&str; 5] = [
+pub const CASES: [&str; 6] = [
     "mpnn_train",
     "mpnn_infer",
     "dvae_train",
     "decompose",
+    "decompose_parts",
     "data",
 ];
 
@@ -387,6 +467,19 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool, cases: &[String]) -> Vec<B
                 match decompose(choice, paper, repeats) {
                     Ok((result, _)) => results.push(result),
                     Err(e) => eprintln!("decompose: {e}"),
+                }
+            }
+        }
+        if wanted("decompose_parts") {
+            // A few repetitions: the 128-part row takes a good part of a second.
+            let few = Repeats {
+                warmup: repeats.warmup.min(1),
+                timed: repeats.timed.min(5),
+            };
+            for parts in SCALING_PARTS {
+                match decompose_parts(choice, parts, few) {
+                    Ok(result) => results.push(result),
+                    Err(e) => eprintln!("decompose ({parts} parts): {e}"),
                 }
             }
         }

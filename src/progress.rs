@@ -21,3 +21,9 @@ pub fn peak_memory_bytes() -> Option<u64> {
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib * 1024)
 }
+
+/// Resets the peak that [`peak_memory_bytes`] reports to the current resident memory (Linux `clear_refs` 5), so
+/// that a case measures its own peak; elsewhere it does nothing.
+pub fn reset_peak_memory() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}

@@ -16,9 +16,21 @@ fn the_harness_runs_every_case() {
             "mpnn_infer T=3",
             "dvae_train",
             "decompose (default)",
+            "decompose (4 parts)",
+            "decompose (16 parts)",
+            "decompose (64 parts)",
+            "decompose (128 parts)",
             "data"
         ]
     );
     assert!(results.iter().all(|r| r.value.is_finite() && r.value > 0.0));
     assert!(markdown(&results).lines().count() == results.len() + 2);
+    // The scaling rows measure their own peak memory, which grows with the candidate graph.
+    let peaks: Vec<f64> = results
+        .iter()
+        .filter(|r| r.case.ends_with("parts)"))
+        .filter_map(|r| r.peak_mib)
+        .collect();
+    assert_eq!(peaks.len(), 4);
+    assert!(peaks.iter().all(|&m| m > 0.0));
 }

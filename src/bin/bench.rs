@@ -24,7 +24,7 @@ struct Args {
     /// One repetition per case, no warm-up.
     #[arg(long)]
     quick: bool,
-    /// Cases to run (mpnn_train, mpnn_infer, dvae_train, decompose, data); all by default.
+    /// Cases to run (mpnn_train, mpnn_infer, dvae_train, decompose, decompose_parts, data); all by default.
     #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(CASES))]
     case: Vec<String>,
     /// Worker threads the tensor ops may use; all cores by default. 0 runs them as the caller's, outside any pool.
