@@ -6,9 +6,10 @@ use anyhow::{Result, bail};
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use artigraph::eval::report::{ReportRow, table1_markdown};
 use artigraph::train::run::{
-    RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
+    RunConfig, ensure_category_metrics, ensure_gnn, ensure_part_embeddings, ensure_run_data,
     ensure_tokenizer, save_run_config,
 };
+use artigraph::train::timings::{TIMINGS_FILE, read_timings};
 use clap::{Parser, ValueEnum};
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -90,7 +91,7 @@ fn run(args: Args) -> Result<()> {
     }
     let device = args.device.device();
     save_run_config(&config)?;
-    ensure_data(&config.tokenizer_data, &config.generate)?;
+    ensure_run_data(&config, &config.tokenizer_data, "data (tokenizer)")?;
     if args.stage == Stage::Data {
         return Ok(());
     }
@@ -113,7 +114,7 @@ fn run(args: Args) -> Result<()> {
     if args.stage == Stage::Dvae {
         return Ok(());
     }
-    ensure_data(&config.parts_data, &config.generate)?;
+    ensure_run_data(&config, &config.parts_data, "data (parts)")?;
     let start = std::time::Instant::now();
     let parts = ensure_part_embeddings(&config, &tokenizer, &device)?;
     println!(
@@ -144,8 +145,33 @@ fn run(args: Args) -> Result<()> {
             table1_markdown("category", &rows)
         );
     }
-    if let Some(bytes) = artigraph::progress::peak_memory_bytes() {
-        println!("\npeak memory {:.0} MiB", bytes as f64 / (1 << 20) as f64);
-    }
+    print_timings(&config);
     Ok(())
+}
+
+/// The run's stages with their time and peak memory, from `timings.json`.
+fn print_timings(config: &RunConfig) {
+    let Ok(stages) = read_timings(&config.run_dir()) else {
+        return;
+    };
+    println!(
+        "\n{} (time and peak memory of each stage):\n",
+        config.run_dir().join(TIMINGS_FILE).display()
+    );
+    println!("| stage | objects | clouds | s | ms/object | peak MiB |");
+    println!("|---|---|---|---|---|---|");
+    let peak = stages.iter().filter_map(|t| t.peak_mib).fold(0.0, f64::max);
+    for t in stages {
+        let per_object = t
+            .seconds_per_object()
+            .map_or("–".into(), |s| format!("{:.0}", s * 1e3));
+        let peak = t.peak_mib.map_or("–".into(), |m| format!("{m:.0}"));
+        let resumed = if t.resumed { " (resumed)" } else { "" };
+        println!(
+            "| {}{resumed} | {} | {} | {:.1} | {per_object} | {peak} |",
+            t.stage, t.objects, t.clouds, t.seconds
+        );
+    }
+    // Each stage resets the kernel's high-water mark, so the run's peak is the largest stage's.
+    println!("\npeak memory {peak:.0} MiB");
 }

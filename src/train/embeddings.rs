@@ -169,8 +169,8 @@ pub fn encode_parts(
     }
 }
 
-/// The cached ψ of `dataset` at `path`, or freshly encoded and cached when the cache is absent or stale. The
-/// clouds are grouped only when they have to be encoded.
+/// The cached ψ of `dataset` at `path`, or freshly encoded and cached when the cache is absent or stale, with
+/// whether it was encoded. The clouds are grouped only when they have to be encoded.
 pub fn cached_part_embeddings(
     path: &Path,
     key: String,
@@ -179,11 +179,11 @@ pub fn cached_part_embeddings(
     dataset: &GraphDataset,
     group: impl FnOnce(&GraphDataset) -> Vec<GroupedCloud>,
     device: &Device,
-) -> crate::Result<PartEmbeddings> {
+) -> crate::Result<(PartEmbeddings, bool)> {
     if let Some(cached) = PartEmbeddings::load(path, &key)?
         && cached.len() == dataset.samples.len()
     {
-        return Ok(cached);
+        return Ok((cached, false));
     }
     let grouped = group(dataset);
     let start = std::time::Instant::now();
@@ -196,7 +196,7 @@ pub fn cached_part_embeddings(
         grouped.len() as f64 / secs.max(1e-9)
     );
     embeddings.save(path)?;
-    Ok(embeddings)
+    Ok((embeddings, true))
 }
 
 /// One cloud through the frozen tokenizer.

@@ -10,4 +10,5 @@ pub mod loader;
 pub mod metrics;
 pub mod renderer;
 pub mod run;
+pub mod timings;
 pub mod tokens;

@@ -13,6 +13,7 @@ use super::gnn::{
     Features, GNN_FILE, GnnModel, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn,
 };
 use super::learner::finished;
+use super::timings::{StageClock, record};
 use crate::asset::synthetic::{Category, instance_id, write_dataset};
 use crate::asset::{load_object, object_dirs};
 use crate::atomic::write_atomic;
@@ -93,13 +94,30 @@ impl RunConfig {
 /// Makes sure every source of `data` holds what it asks for. A synthetic source gets `generate.instances`
 /// instances of each category the generator knows (missing ones are written; existing ones are left as they
 /// are); any other category, and every category of a source of real objects, must already have objects there.
-pub fn ensure_data(data: &DatasetConfig, generate: &GenerateConfig) -> crate::Result<()> {
+/// It returns how many objects it wrote.
+pub fn ensure_data(data: &DatasetConfig, generate: &GenerateConfig) -> crate::Result<usize> {
     data.effective_sources()
         .iter()
-        .try_for_each(|source| ensure_source(source, generate))
+        .map(|source| ensure_source(source, generate))
+        .sum()
 }
 
-fn ensure_source(source: &DataSource, generate: &GenerateConfig) -> crate::Result<()> {
+/// [`ensure_data`] for one of `config`'s two data configs, with the generation timed as the run's stage
+/// `stage` when there was any.
+pub fn ensure_run_data(
+    config: &RunConfig,
+    data: &DatasetConfig,
+    stage: &str,
+) -> crate::Result<usize> {
+    let clock = StageClock::start(stage);
+    let written = ensure_data(data, &config.generate)?;
+    if written > 0 {
+        clock.finish(&config.run_dir(), written, 0, false)?;
+    }
+    Ok(written)
+}
+
+fn ensure_source(source: &DataSource, generate: &GenerateConfig) -> crate::Result<usize> {
     let root = Path::new(&source.root);
     if !source.synthetic && !root.is_dir() {
         return Err(Error::Invalid {
@@ -109,7 +127,7 @@ fn ensure_source(source: &DataSource, generate: &GenerateConfig) -> crate::Resul
     }
     let wanted: Vec<String> = match (source.categories.is_empty(), source.synthetic) {
         (true, true) => Category::ALL.iter().map(|c| c.name().to_string()).collect(),
-        (true, false) => return Ok(()),
+        (true, false) => return Ok(0),
         (false, _) => source.categories.clone(),
     };
     let generated = |name: &str| source.synthetic && Category::parse(name).is_some();
@@ -154,7 +172,7 @@ fn ensure_source(source: &DataSource, generate: &GenerateConfig) -> crate::Resul
         );
         write_dataset(root, &synthetic, generate.instances, generate.seed)?;
     }
-    Ok(())
+    Ok(missing)
 }
 
 /// `data`'s splits, with the objects it left out printed and written to `<run>/skipped-<which>.json`, so that a
@@ -220,21 +238,45 @@ pub fn ensure_tokenizer(
         println!("tokenizer: reusing {}", path.display());
         return Ok((model, report));
     }
+    let run_dir = config.run_dir();
+    let clock = StageClock::start("tokenizer data");
     let splits = build_reported(config, &config.tokenizer_data, "tokenizer")?;
     let seed = config.tokenizer.seed;
     let train = group_dataset(&splits.train, &config.tokenizer.model, seed);
     let valid = group_dataset(&splits.valid, &config.tokenizer.model, seed.wrapping_add(1));
+    let (objects, clouds) = split_sizes(&splits);
+    clock.finish(&run_dir, objects, clouds, false)?;
     println!(
         "tokenizer: {} training and {} validation clouds",
         train.items.len(),
         valid.items.len()
     );
+    let clock = StageClock::start("tokenizer");
     let (model, mut report) =
         pretrain_tokenizer(&dir, &train, &valid, &config.tokenizer, device, resume)?;
+    let trained = distinct_objects(splits.train.samples.iter().chain(&splits.valid.samples));
+    let used = train.items.len() + valid.items.len();
+    clock.finish(&run_dir, trained, used, resume)?;
+    let clock = StageClock::start("tokenizer floor");
     report.cd_l1_floor = Some(validation_floor(config, &splits.valid)?);
+    let valid_objects = distinct_objects(splits.valid.samples.iter());
+    clock.finish(&run_dir, valid_objects, splits.valid.samples.len(), false)?;
     let json = serde_json::to_string_pretty(&report).unwrap_or_default();
     write_atomic(&dir.join(REPORT_FILE), json.as_bytes())?;
     Ok((model, report))
+}
+
+/// The distinct objects and the clouds of all three splits.
+fn split_sizes(splits: &SplitDatasets) -> (usize, usize) {
+    let all = || {
+        splits
+            .train
+            .samples
+            .iter()
+            .chain(&splits.valid.samples)
+            .chain(&splits.test.samples)
+    };
+    (distinct_objects(all()), all().count())
 }
 
 /// The Chamfer floor (10⁻³) of the tokenizer's validation objects, as many poses of each as it has validation
@@ -280,7 +322,11 @@ pub fn ensure_part_embeddings(
     tokenizer: &DiscreteVae,
     device: &Device,
 ) -> crate::Result<PartData> {
+    let clock = StageClock::start("parts data");
     let splits = build_reported(config, &config.parts_data, "parts")?;
+    let (objects, clouds) = split_sizes(&splits);
+    // Recorded only with the encoding: an evaluation that reuses the cache leaves the training run's record.
+    let loading = clock.stop(objects, clouds, false);
     let pooling = config.pooling.init();
     let dir = config.run_dir().join("embeddings");
     let key = cache_key(
@@ -294,9 +340,14 @@ pub fn ensure_part_embeddings(
         let path = dir.join(format!("{name}.f32"));
         cached_part_embeddings(&path, key.clone(), tokenizer, &pooling, data, group, device)
     };
-    let train = encode("train", &splits.train)?;
-    let valid = encode("valid", &splits.valid)?;
-    let test = encode("test", &splits.test)?;
+    let clock = StageClock::start("part embeddings");
+    let (train, a) = encode("train", &splits.train)?;
+    let (valid, b) = encode("valid", &splits.valid)?;
+    let (test, c) = encode("test", &splits.test)?;
+    if a || b || c {
+        record(&config.run_dir(), &loading)?;
+        clock.finish(&config.run_dir(), objects, clouds, false)?;
+    }
     Ok(PartData {
         splits,
         train,
@@ -432,7 +483,17 @@ pub fn ensure_gnn_in(
     let model = if finished(dir, &path, gnn.num_epochs, resume) {
         load_gnn(&path, gnn, device)?
     } else {
-        train_gnn(dir, &train, &valid, table.clone(), gnn, device, resume)?
+        // The main GNN is the stage `gnn`; an ablation's is named by its folder.
+        let stage = match dir.strip_prefix(config.run_dir()) {
+            Ok(rel) if rel == Path::new("gnn") => "gnn".to_string(),
+            Ok(rel) => format!("gnn {}", rel.display()),
+            Err(_) => format!("gnn {}", dir.display()),
+        };
+        let clock = StageClock::start(stage);
+        let model = train_gnn(dir, &train, &valid, table.clone(), gnn, device, resume)?;
+        let (objects, clouds) = split_sizes(&parts.splits);
+        clock.finish(&config.run_dir(), objects, clouds, resume)?;
+        model
     };
     let metrics = evaluate_gnn(&model, &test, table, device);
     let json = serde_json::to_string_pretty(&metrics).unwrap_or_default();
