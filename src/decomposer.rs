@@ -28,7 +28,9 @@ use std::path::Path;
 use burn::prelude::*;
 use burn::tensor::activation::{sigmoid, softmax};
 
-use crate::cloud::{PAIR_GEOMETRY_DIM, normalize_cloud, part_seeded_fps};
+use crate::cloud::{
+    PAIR_GEOMETRY_DIM, normalize_cloud, part_seeded_fps, principal_heading, turn_about_z,
+};
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
 use crate::eval::metrics::JointAxis;
@@ -245,12 +247,21 @@ impl Decomposer {
         let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(f64::from)).collect();
         let (points, centre, scale) = normalize_cloud(&wide)
             .ok_or_else(|| invalid("the cloud has no extent: all points coincide".into()))?;
+        // A run trained at random headings has no heading of its own to read a scan at: it reads every scan at
+        // its principal one, so that one scan at any heading gets the same answer, turned with it.
+        let (points, heading) = if capture.random_yaw == Some(true) {
+            let heading = principal_heading(&points);
+            (turn_about_z(&points, -heading), heading)
+        } else {
+            (points, 0.0)
+        };
         Ok(PreparedCloud {
             points,
             labels,
             part_labels,
             centre,
             scale,
+            heading,
         })
     }
 
@@ -388,9 +399,25 @@ pub struct PreparedCloud {
     pub labels: Vec<u32>,
     /// The input's labels, in increasing order.
     pub part_labels: Vec<u32>,
-    /// The input-frame centre and the input units per cloud unit: an input point is `centre + scale · p`.
+    /// The input-frame centre and the input units per cloud unit: an input point is `centre + scale · Rz(heading)
+    /// · p`.
     pub centre: [f64; 3],
     pub scale: f64,
+    /// Radians about z the input was turned back by (0 unless the run was trained at random headings).
+    pub heading: f64,
+}
+
+impl PreparedCloud {
+    /// A direction of the prepared cloud's frame in the input's.
+    pub fn to_input_direction(&self, v: [f32; 3]) -> [f32; 3] {
+        turn_about_z(&[v], self.heading)[0]
+    }
+
+    /// A point of the prepared cloud's frame in the input's.
+    pub fn to_input_point(&self, p: [f32; 3]) -> [f32; 3] {
+        let q = turn_about_z(&[p], self.heading)[0];
+        std::array::from_fn(|a| (self.centre[a] + self.scale * f64::from(q[a])) as f32)
+    }
 }
 
 impl PreparedCloud {
@@ -446,9 +473,9 @@ impl Prediction {
             }
         });
         let range = declared.or(predicted);
-        let pivot = head.filter(|_| joint_type == JointType::Revolute).map(|h| {
-            std::array::from_fn(|a| (input.centre[a] + input.scale * h.pivot[a] as f64) as f32)
-        });
+        let pivot = head
+            .filter(|_| joint_type == JointType::Revolute)
+            .map(|h| input.to_input_point(h.pivot));
         Joint {
             parent,
             child,
@@ -458,7 +485,7 @@ impl Prediction {
             state,
             range,
             value: range.map(|[lower, upper]| lower + state * (upper - lower)),
-            axis: head.map(|h| h.axis),
+            axis: head.map(|h| input.to_input_direction(h.axis)),
             pivot,
         }
     }

@@ -9,11 +9,12 @@ use artigraph::asset::synthetic::{Category, generate};
 use artigraph::cloud::{CaptureConfig, SurfaceModel, sample_state};
 use artigraph::device::DeviceChoice;
 use artigraph::eval::evaluate::{ablation_iterations, evaluate_run};
-use artigraph::graph::pose_rng;
+use artigraph::graph::{NameTable, pose_rng};
 use artigraph::train::run::{
     RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
     ensure_tokenizer, save_run_config,
 };
+use artigraph::train::timings::read_timings;
 use artigraph::{Decomposer, Decomposition, PartCloud};
 
 fn train(config: &RunConfig) -> artigraph::eval::metrics::DecompositionMetrics {
@@ -69,9 +70,32 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     let d = DeviceChoice::Ndarray.device();
     let run = config.run_dir();
 
+    // Every stage that worked left its time, memory and size; reusing the outputs leaves those records alone.
+    let timings = read_timings(&run).unwrap();
+    let names: Vec<&str> = timings.iter().map(|t| t.stage.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "tokenizer data",
+            "tokenizer",
+            "tokenizer floor",
+            "parts data",
+            "part embeddings",
+            "gnn"
+        ]
+    );
+    for t in &timings {
+        assert!(t.seconds > 0.0 && t.objects > 0 && t.clouds > 0, "{t:?}");
+        assert!(!t.resumed, "{t:?}");
+        if cfg!(target_os = "linux") {
+            assert!(t.peak_mib.is_some_and(|m| m > 1.0), "{t:?}");
+        }
+    }
+
     // One category: its row of the per-category metrics is the whole test split's, and it is written.
     let (tokenizer, _) = ensure_tokenizer(&config, &d, false).unwrap();
     let parts = ensure_part_embeddings(&config, &tokenizer, &d).unwrap();
+    assert_eq!(read_timings(&run).unwrap(), timings);
     let by_category = ensure_category_metrics(&config, &parts, &d).unwrap();
     assert_eq!(by_category.len(), 1);
     assert_eq!(json(&by_category[0].metrics), json(&metrics));
@@ -208,4 +232,99 @@ fn assert_bad_clouds_are_refused(decomposer: &Decomposer, cloud: &PartCloud) {
             .to_string()
             .contains("at least")
     );
+}
+
+/// A cabinet's cloud of `points` points in object units, labels as captured.
+fn cabinet_cloud(dir: &Path, points: usize) -> PartCloud {
+    let object = generate(Category::StorageFurniture, 0, 7);
+    object.write(dir).unwrap();
+    let model = SurfaceModel::load(&dir.join(&object.id)).unwrap();
+    let mut rng = pose_rng(0, model.object.id(), 1);
+    let q = sample_state(&model.object, &mut rng);
+    let capture = CaptureConfig::new()
+        .with_num_points(points)
+        .with_oversample(2);
+    let cloud = model.capture(&q, &capture, &mut rng).unwrap();
+    let mut out = PartCloud::default();
+    for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
+        let s = cloud.scale as f32;
+        out.push(
+            std::array::from_fn(|a| p[a] * s + cloud.centre[a] as f32),
+            l,
+        );
+    }
+    out
+}
+
+fn turned(v: [f32; 3], angle: f64) -> [f32; 3] {
+    let (c, s) = (angle.cos() as f32, angle.sin() as f32);
+    [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+}
+
+#[test]
+fn a_run_trained_at_random_headings_reads_a_scan_alike_at_eight_headings() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = RunConfig::new();
+    config.parts_data.capture = config
+        .parts_data
+        .capture
+        .clone()
+        .with_random_yaw(Some(true));
+    let names = NameTable::load(Path::new(&config.parts_data.name_table)).unwrap();
+    let d = DeviceChoice::Ndarray.device();
+    let decomposer = Decomposer::with_initial_weights(config, names, &d);
+    // As captured (below the model's 1024 points) and thinned from a denser scan.
+    for points in [600, 3000] {
+        let cloud = cabinet_cloud(dir.path(), points);
+        let offset = [0.7f32, -1.3, 0.2];
+        let at = |angle: f64| {
+            let mut c = PartCloud::default();
+            for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
+                let q = turned(*p, angle);
+                c.push(std::array::from_fn(|a| q[a] + offset[a]), l);
+            }
+            decomposer.decompose(&c).unwrap()
+        };
+        let first = at(0.0);
+        assert!(first.joints.iter().all(|j| j.axis.is_some()));
+        for k in 1..8 {
+            let angle = k as f64 * std::f64::consts::FRAC_PI_4;
+            let other = at(angle);
+            let names = |d: &Decomposition| -> Vec<(u32, String)> {
+                d.parts.iter().map(|p| (p.label, p.name.clone())).collect()
+            };
+            assert_eq!(
+                names(&other),
+                names(&first),
+                "{points} points, heading {k}/8"
+            );
+            assert_eq!(other.root, first.root);
+            assert_eq!(other.joints.len(), first.joints.len());
+            for (a, b) in first.joints.iter().zip(&other.joints) {
+                assert_eq!(
+                    (a.parent, a.child, a.joint_type),
+                    (b.parent, b.child, b.joint_type)
+                );
+                let expected = turned(a.axis.unwrap(), angle);
+                let got = b.axis.unwrap();
+                let cos: f32 = (0..3).map(|i| expected[i] * got[i]).sum();
+                assert!(
+                    cos > 0.9999,
+                    "{points} points, heading {k}/8: {expected:?} against {got:?}"
+                );
+                if let (Some(p), Some(q)) = (a.pivot, b.pivot) {
+                    let expected = turned(std::array::from_fn(|i| p[i] - offset[i]), angle);
+                    let gap = (0..3)
+                        .map(|i| (expected[i] + offset[i] - q[i]).powi(2))
+                        .sum::<f32>()
+                        .sqrt();
+                    assert!(
+                        gap < 1e-3,
+                        "{points} points, heading {k}/8: pivot off by {gap}"
+                    );
+                }
+                assert!((a.state - b.state).abs() < 1e-3);
+            }
+        }
+    }
 }

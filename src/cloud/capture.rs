@@ -198,3 +198,44 @@ pub fn normalize_cloud(points: &[[f64; 3]]) -> Option<(Vec<[f32; 3]>, [f64; 3], 
         .collect();
     Some((normalized, centre.into(), scale))
 }
+
+/// The heading about z of `points`' horizontal principal axis, its sign set by the skew along that axis, in
+/// radians: turning a cloud by −heading gives every heading of it the same points, up to rounding. Used where a
+/// model trained at random headings reads a scan, so that the answer does not depend on the scan's heading. A
+/// cloud whose footprint has no principal axis (a disc) gets a heading all the same, but not a stable one.
+pub fn principal_heading(points: &[[f32; 3]]) -> f64 {
+    let n = points.len().max(1) as f64;
+    let (mx, my) = points.iter().fold((0.0, 0.0), |(x, y), p| {
+        (x + f64::from(p[0]) / n, y + f64::from(p[1]) / n)
+    });
+    let (mut cxx, mut cyy, mut cxy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (x, y) = (f64::from(p[0]) - mx, f64::from(p[1]) - my);
+        cxx += x * x;
+        cyy += y * y;
+        cxy += x * y;
+    }
+    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    let (c, s) = (angle.cos(), angle.sin());
+    let skew: f64 = points
+        .iter()
+        .map(|p| ((f64::from(p[0]) - mx) * c + (f64::from(p[1]) - my) * s).powi(3))
+        .sum();
+    if skew < 0.0 {
+        angle + std::f64::consts::PI
+    } else {
+        angle
+    }
+}
+
+/// `points` turned by `angle` radians about z.
+pub fn turn_about_z(points: &[[f32; 3]], angle: f64) -> Vec<[f32; 3]> {
+    let (c, s) = (angle.cos(), angle.sin());
+    points
+        .iter()
+        .map(|p| {
+            let (x, y) = (f64::from(p[0]), f64::from(p[1]));
+            [(c * x - s * y) as f32, (s * x + c * y) as f32, p[2]]
+        })
+        .collect()
+}

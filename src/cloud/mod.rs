@@ -9,7 +9,9 @@ mod part_chamfer;
 mod part_geometry;
 mod surface;
 
-pub use capture::{CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud};
+pub use capture::{
+    CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud, principal_heading, turn_about_z,
+};
 pub use chamfer_floor::{ChamferFloor, chamfer_floor};
 pub use fps::{farthest_point_sampling, part_seeded_fps};
 pub use group::{Grouping, GroupingConfig, knn};
