@@ -288,6 +288,37 @@ pub fn decompose(
     ))
 }
 
+/// The paper tokenizer's logits product alone, as `decompose` runs it on one cloud: Wᵀ [8192, 2304] · fᵀ
+/// [2304, 64] (`OutputRows`), on the same device, so that the decomposition's time can be read against it.
+pub fn logits_product(choice: DeviceChoice, repeats: Repeats) -> BenchResult {
+    let device = choice.device();
+    let config = paper_dvae();
+    let (tokens, inputs) = (
+        config.num_tokens,
+        18 * config.dgcnn_width, // the DGCNN's concatenated levels
+    );
+    let groups = config.grouping.num_groups;
+    let w_t = Tensor::<2>::random([tokens, inputs], Distribution::Default, &device);
+    let f = Tensor::<2>::random([groups, inputs], Distribution::Default, &device);
+    let seconds = time(repeats, || {
+        let out = w_t.clone().matmul(f.clone().transpose()).transpose();
+        let _ = out.into_data();
+    });
+    let gflop = 2.0 * (tokens * inputs * groups) as f64 / 1e9;
+    BenchResult {
+        case: "logits product (paper)".into(),
+        device: format!("{choice:?}").to_lowercase(),
+        shape: format!(
+            "[{tokens}, {inputs}] · [{inputs}, {groups}], {gflop:.2} GFLOP ({:.0} GFLOP/s)",
+            gflop / seconds.max(1e-12)
+        ),
+        seconds,
+        value: seconds * 1e3,
+        unit: "ms".into(),
+        peak_mib: None,
+    }
+}
+
 /// Seconds per decomposition of `cloud`, and the mean seconds of each stage.
 fn time_decompose(
     decomposer: &Decomposer,
@@ -468,6 +499,22 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool, cases: &[String]) -> Vec<B
                     Ok((result, _)) => results.push(result),
                     Err(e) => eprintln!("decompose: {e}"),
                 }
+            }
+            if !quick {
+                // Beside the paper-size decomposition, in the same run: issue 12 reads one against the other.
+                let mut product = logits_product(choice, repeats);
+                if let Some(whole) = results
+                    .iter()
+                    .rev()
+                    .find(|r| r.case == "decompose (paper tokenizer)")
+                {
+                    let ratio = whole.seconds / product.seconds.max(1e-12);
+                    product.shape = format!(
+                        "{}; decompose (paper tokenizer) is {ratio:.2}× this",
+                        product.shape
+                    );
+                }
+                results.push(product);
             }
         }
         if wanted("decompose_parts") {

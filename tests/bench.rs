@@ -1,6 +1,6 @@
 //! The benchmark harness runs every case in quick mode and reports finite, positive figures. Nothing is timed.
 
-use artigraph::bench::{markdown, run_all};
+use artigraph::bench::{Repeats, logits_product, markdown, run_all};
 use artigraph::device::DeviceChoice;
 
 #[test]
@@ -33,4 +33,20 @@ fn the_harness_runs_every_case() {
         .collect();
     assert_eq!(peaks.len(), 4);
     assert!(peaks.iter().all(|&m| m > 0.0));
+}
+
+#[test]
+fn the_logits_product_row_reports_its_shape_and_rate() {
+    let once = Repeats {
+        warmup: 0,
+        timed: 1,
+    };
+    let r = logits_product(DeviceChoice::Ndarray, once);
+    assert_eq!(r.case, "logits product (paper)");
+    assert!(r.value.is_finite() && r.value > 0.0, "{r:?}");
+    assert!(
+        r.shape.starts_with("[8192, 2304] · [2304, 64], 2.42 GFLOP"),
+        "{}",
+        r.shape
+    );
 }
