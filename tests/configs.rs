@@ -25,7 +25,7 @@ fn default_json_is_the_code_default() {
 
 #[test]
 fn the_paper_configs_have_the_authors_sizes() {
-    for name in ["dvae_paper.json", "paper.json"] {
+    for name in ["dvae_paper.json", "paper.json", "paper_partnet.json"] {
         let paper = config(name);
         let m = &paper.tokenizer.model;
         assert_eq!((m.grouping.num_groups, m.grouping.group_size), (64, 32));
@@ -34,6 +34,28 @@ fn the_paper_configs_have_the_authors_sizes() {
         assert_eq!(paper.tokenizer_data.poses_per_instance, 10);
     }
     assert_eq!(config("paper.json").parts_data.poses_per_instance, 100);
+    // The paper's sizes on partnet.json's real objects: its data and heads, with the paper's model and poses.
+    let (real, partnet, paper) = (
+        config("paper_partnet.json"),
+        config("partnet.json"),
+        config("paper.json"),
+    );
+    assert_eq!(real.parts_data.poses_per_instance, 100);
+    for (a, b) in [
+        (&real.tokenizer_data, &partnet.tokenizer_data),
+        (&real.parts_data, &partnet.parts_data),
+    ] {
+        assert_eq!(a.sources, b.sources);
+        assert_eq!(a.capture.to_string(), b.capture.to_string());
+    }
+    assert_eq!(
+        real.tokenizer.model.to_string(),
+        paper.tokenizer.model.to_string()
+    );
+    assert_eq!(
+        real.gnn.weights.to_string(),
+        partnet.gnn.weights.to_string()
+    );
     // The benchmark's paper tokenizer is that file's.
     assert_eq!(
         artigraph::bench::paper_dvae().to_string(),
