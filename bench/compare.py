@@ -32,9 +32,12 @@ def main():
             check=True,
         )
         dvae_path = os.path.join(tmp, "dvae.json")
-        for script, path in [("pyg_reference.py", peer_path), ("dvae_reference.py", dvae_path)]:
+        # The PyG peer runs the Rust bench's mpnn_train scaling rows too (artigraph::bench::TRAIN_SCALING_PARTS).
+        scaling = ["--parts", "16", "--parts", "64"]
+        for script, path, extra in [("pyg_reference.py", peer_path, scaling), ("dvae_reference.py", dvae_path, [])]:
             subprocess.run(
-                [sys.executable, os.path.join(HERE, script), "--threads", str(args.threads), "--json", path, *quick],
+                [sys.executable, os.path.join(HERE, script), "--threads", str(args.threads), "--json", path, *quick,
+                 *extra],
                 check=True,
             )
         ours = json.load(open(ours_path))

@@ -2,6 +2,8 @@
 
 mpnn_train: one optimiser step (forward, backward, Adam at 1e-3) on 32 complete graphs of 4 parts, psi 768,
 hidden 256, language 384, for T = 1, 3 and 5. mpnn_infer: one object of 4 parts, T = 3, eval mode, no grad.
+--parts N adds mpnn_train T = 3 on complete graphs of N parts, as many graphs as keep about 4,000 ordered pairs
+per step (16 of 16 parts, 1 of 64), as the Rust bench's scaling rows do.
 The network is the paper's, as `artigraph::bench::paper_mpnn` builds it: per round GINEConv (h = Linear-BN-ReLU-
 Linear, learned eps, edge features projected to the node width) then the edge update network (three Linear +
 BatchNorm layers, ReLU, ReLU, then a sigmoid on the two states) over [x_i, x_j, e_ij]; edge features start as
@@ -9,6 +11,7 @@ zeros; a language head on the last nodes. The loss is the Rust case's stand-in, 
 both sides time the same work. Timing: 5 warm-up repetitions, then the mean of 30 (1 and 1 with --quick).
 
     python bench/pyg_reference.py --threads 2 --json peer.json
+    python bench/pyg_reference.py --threads 2 --parts 16 --parts 64
 """
 
 import torch
@@ -69,8 +72,12 @@ def complete_graphs(graphs, parts):
     return torch.tensor([src, dst], dtype=torch.long)
 
 
-def mpnn_train(iterations, repeats):
-    graphs, parts = 32, 4
+def scaling_graphs(parts):
+    """Graphs per step for the scaling rows: about 4,000 ordered pairs (artigraph::bench::scaling_graphs)."""
+    return max(1, 4000 // (parts * (parts - 1)))
+
+
+def mpnn_train(iterations, repeats, graphs=32, parts=4):
     edges = complete_graphs(graphs, parts)
     psi = torch.randn(graphs * parts, 768)
     model = Mpnn(iterations)
@@ -85,9 +92,15 @@ def mpnn_train(iterations, repeats):
         optim.step()
 
     seconds = timed(repeats, step)
+    pairs = graphs * parts * (parts - 1)
+    scaling = (graphs, parts) != (32, 4)
+    shape = "32 graphs x 4 parts, psi 768, hidden 256, lang 384"
+    if scaling:
+        shape = f"{graphs} graphs x {parts} parts, {pairs} pairs, psi 768, hidden 256, lang 384; " \
+            f"{seconds / pairs * 1e6:.2f} us/pair"
     return {
-        "case": f"mpnn_train T={iterations}",
-        "shape": "32 graphs x 4 parts, psi 768, hidden 256, lang 384",
+        "case": f"mpnn_train T={iterations} ({parts} parts)" if scaling else f"mpnn_train T={iterations}",
+        "shape": shape,
         "seconds": seconds,
         "value": graphs / seconds,
         "unit": "graphs/s",
@@ -116,10 +129,16 @@ def mpnn_infer(repeats):
 
 
 def main():
-    args = parser(__doc__).parse_args()
+    p = parser(__doc__)
+    p.add_argument("--parts", type=int, action="append", default=[], help="add mpnn_train T=3 at N parts")
+    args = p.parse_args()
     repeats = start(args, (5, 30))
     torch.manual_seed(0)
-    report(args, [mpnn_train(t, repeats) for t in (1, 3, 5)] + [mpnn_infer(repeats)])
+    results = [mpnn_train(t, repeats) for t in (1, 3, 5)] + [mpnn_infer(repeats)]
+    # The large graphs take a good part of a second a step: a few repetitions say enough.
+    few = repeats if args.quick else (1, 5)
+    results += [mpnn_train(3, few, scaling_graphs(n), n) for n in args.parts]
+    report(args, results)
 
 
 if __name__ == "__main__":

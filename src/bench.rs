@@ -125,8 +125,31 @@ fn stand_in_loss(model: &Mpnn, psi: &Tensor<2>, edges: &Tensor<2, Int>) -> Tenso
 /// mpnn_train: one optimiser step (forward, backward, Adam) on 32 graphs of 4 parts, every ordered pair a
 /// candidate edge, at [`paper_mpnn`]'s shapes.
 pub fn mpnn_train(choice: DeviceChoice, iterations: usize, repeats: Repeats) -> BenchResult {
+    mpnn_train_graphs(choice, iterations, 32, 4, repeats)
+}
+
+/// The graphs per step of the scaling rows at `parts` parts: about 4,000 ordered pairs, so that the rows do
+/// comparable work and their cost per pair can be read side by side (the peer's `scaling_graphs`).
+pub fn scaling_graphs(parts: usize) -> usize {
+    (4000 / (parts * parts.saturating_sub(1)).max(1)).max(1)
+}
+
+/// The part counts of the `mpnn_train` scaling rows.
+pub const TRAIN_SCALING_PARTS: [usize; 2] = [16, 64];
+
+/// mpnn_train T=3 (N parts): [`mpnn_train`] on [`scaling_graphs`] complete graphs of `parts` parts.
+pub fn mpnn_train_parts(choice: DeviceChoice, parts: usize, repeats: Repeats) -> BenchResult {
+    mpnn_train_graphs(choice, 3, scaling_graphs(parts), parts, repeats)
+}
+
+fn mpnn_train_graphs(
+    choice: DeviceChoice,
+    iterations: usize,
+    graphs: usize,
+    parts: usize,
+    repeats: Repeats,
+) -> BenchResult {
     let device = choice.device().autodiff();
-    let (graphs, parts) = (32, 4);
     let edges = complete_graphs(graphs, parts, &device);
     let psi = Tensor::<2>::random(
         [graphs * parts, 768],
@@ -136,10 +159,25 @@ pub fn mpnn_train(choice: DeviceChoice, iterations: usize, repeats: Repeats) -> 
     let seconds = time_steps(repeats, paper_mpnn(iterations).init(&device), |m| {
         stand_in_loss(m, &psi, &edges)
     });
+    let pairs = graphs * parts * (parts - 1);
+    let (case, shape) = if (graphs, parts) == (32, 4) {
+        (
+            format!("mpnn_train T={iterations}"),
+            "32 graphs x 4 parts, psi 768, hidden 256, lang 384".to_string(),
+        )
+    } else {
+        (
+            format!("mpnn_train T={iterations} ({parts} parts)"),
+            format!(
+                "{graphs} graphs x {parts} parts, {pairs} pairs, psi 768, hidden 256, lang 384; {:.2} us/pair",
+                seconds / pairs as f64 * 1e6
+            ),
+        )
+    };
     BenchResult {
-        case: format!("mpnn_train T={iterations}"),
+        case,
         device: format!("{choice:?}").to_lowercase(),
-        shape: "32 graphs x 4 parts, psi 768, hidden 256, lang 384".into(),
+        shape,
         seconds,
         value: graphs as f64 / seconds,
         unit: "graphs/s".into(),
@@ -474,6 +512,14 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool, cases: &[String]) -> Vec<B
         if wanted("mpnn_train") {
             for t in [1, 3, 5] {
                 results.push(mpnn_train(choice, t, repeats));
+            }
+            // A few repetitions: a step at 64 parts takes a good part of a second.
+            let few = Repeats {
+                warmup: repeats.warmup.min(1),
+                timed: repeats.timed.min(5),
+            };
+            for parts in TRAIN_SCALING_PARTS {
+                results.push(mpnn_train_parts(choice, parts, few));
             }
         }
         if wanted("mpnn_infer") {

@@ -13,6 +13,8 @@ fn the_harness_runs_every_case() {
             "mpnn_train T=1",
             "mpnn_train T=3",
             "mpnn_train T=5",
+            "mpnn_train T=3 (16 parts)",
+            "mpnn_train T=3 (64 parts)",
             "mpnn_infer T=3",
             "dvae_train",
             "decompose (default)",
