@@ -6,7 +6,7 @@ mod common;
 use std::path::Path;
 
 use artigraph::asset::synthetic::{Category, generate};
-use artigraph::cloud::{CaptureConfig, SurfaceModel, sample_state};
+use artigraph::cloud::{CaptureConfig, SurfaceModel, sample_state, turn_about_z};
 use artigraph::device::DeviceChoice;
 use artigraph::eval::evaluate::{ablation_iterations, evaluate_run};
 use artigraph::graph::{NameTable, pose_rng};
@@ -35,12 +35,19 @@ fn train(config: &RunConfig) -> artigraph::eval::metrics::DecompositionMetrics {
 
 /// A cloud of an unseen object, in object units, with its labels renamed by `rename`.
 fn object_cloud(dir: &Path, rename: impl Fn(u32) -> u32) -> PartCloud {
+    object_cloud_of(dir, 300, rename)
+}
+
+/// [`object_cloud`] with `points` points.
+fn object_cloud_of(dir: &Path, points: usize, rename: impl Fn(u32) -> u32) -> PartCloud {
     let object = generate(Category::StorageFurniture, 0, 99);
     object.write(dir).unwrap();
     let model = SurfaceModel::load(&dir.join(&object.id)).unwrap();
     let mut rng = pose_rng(0, model.object.id(), 0);
     let q = sample_state(&model.object, &mut rng);
-    let capture = CaptureConfig::new().with_num_points(300).with_oversample(2);
+    let capture = CaptureConfig::new()
+        .with_num_points(points)
+        .with_oversample(2);
     let cloud = model.capture(&q, &capture, &mut rng).unwrap();
     let mut out = PartCloud::default();
     for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
@@ -234,31 +241,8 @@ fn assert_bad_clouds_are_refused(decomposer: &Decomposer, cloud: &PartCloud) {
     );
 }
 
-/// A cabinet's cloud of `points` points in object units, labels as captured.
-fn cabinet_cloud(dir: &Path, points: usize) -> PartCloud {
-    let object = generate(Category::StorageFurniture, 0, 7);
-    object.write(dir).unwrap();
-    let model = SurfaceModel::load(&dir.join(&object.id)).unwrap();
-    let mut rng = pose_rng(0, model.object.id(), 1);
-    let q = sample_state(&model.object, &mut rng);
-    let capture = CaptureConfig::new()
-        .with_num_points(points)
-        .with_oversample(2);
-    let cloud = model.capture(&q, &capture, &mut rng).unwrap();
-    let mut out = PartCloud::default();
-    for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
-        let s = cloud.scale as f32;
-        out.push(
-            std::array::from_fn(|a| p[a] * s + cloud.centre[a] as f32),
-            l,
-        );
-    }
-    out
-}
-
 fn turned(v: [f32; 3], angle: f64) -> [f32; 3] {
-    let (c, s) = (angle.cos() as f32, angle.sin() as f32);
-    [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+    turn_about_z(&[v], angle)[0]
 }
 
 #[test]
@@ -275,7 +259,7 @@ fn a_run_trained_at_random_headings_reads_a_scan_alike_at_eight_headings() {
     let decomposer = Decomposer::with_initial_weights(config, names, &d);
     // As captured (below the model's 1024 points) and thinned from a denser scan.
     for points in [600, 3000] {
-        let cloud = cabinet_cloud(dir.path(), points);
+        let cloud = object_cloud_of(dir.path(), points, |l| l);
         let offset = [0.7f32, -1.3, 0.2];
         let at = |angle: f64| {
             let mut c = PartCloud::default();
