@@ -59,6 +59,16 @@ impl Repeats {
     }
 }
 
+impl Repeats {
+    /// At most 1 warm-up and 5 timed repetitions, for the cases whose one repetition takes most of a second.
+    pub fn few(self) -> Self {
+        Self {
+            warmup: self.warmup.min(1),
+            timed: self.timed.min(5),
+        }
+    }
+}
+
 fn time(repeats: Repeats, mut f: impl FnMut()) -> f64 {
     for _ in 0..repeats.warmup {
         f();
@@ -513,13 +523,9 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool, cases: &[String]) -> Vec<B
             for t in [1, 3, 5] {
                 results.push(mpnn_train(choice, t, repeats));
             }
-            // A few repetitions: a step at 64 parts takes a good part of a second.
-            let few = Repeats {
-                warmup: repeats.warmup.min(1),
-                timed: repeats.timed.min(5),
-            };
+            // A step at 64 parts takes a good part of a second.
             for parts in TRAIN_SCALING_PARTS {
-                results.push(mpnn_train_parts(choice, parts, few));
+                results.push(mpnn_train_parts(choice, parts, repeats.few()));
             }
         }
         if wanted("mpnn_infer") {
@@ -564,11 +570,8 @@ pub fn run_all(devices: &[DeviceChoice], quick: bool, cases: &[String]) -> Vec<B
             }
         }
         if wanted("decompose_parts") {
-            // A few repetitions: the 128-part row takes a good part of a second.
-            let few = Repeats {
-                warmup: repeats.warmup.min(1),
-                timed: repeats.timed.min(5),
-            };
+            // The 128-part row takes a good part of a second.
+            let few = repeats.few();
             for parts in SCALING_PARTS {
                 match decompose_parts(choice, parts, few) {
                     Ok(result) => results.push(result),

@@ -165,10 +165,10 @@ fn print_timings(config: &RunConfig) {
         let per_object = t
             .seconds_per_object()
             .map_or("–".into(), |s| format!("{:.0}", s * 1e3));
-        let peak = t.peak_mib.map_or("–".into(), |m| format!("{m:.0}"));
+        let stage_peak = t.peak_mib.map_or("–".into(), |m| format!("{m:.0}"));
         let resumed = if t.resumed { " (resumed)" } else { "" };
         println!(
-            "| {}{resumed} | {} | {} | {:.1} | {per_object} | {peak} |",
+            "| {}{resumed} | {} | {} | {:.1} | {per_object} | {stage_peak} |",
             t.stage, t.objects, t.clouds, t.seconds
         );
     }
