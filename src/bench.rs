@@ -69,14 +69,23 @@ impl Repeats {
     }
 }
 
-fn time(repeats: Repeats, mut f: impl FnMut()) -> f64 {
+/// Seconds per call of `f`, waiting for `device`'s queued work before the clock starts and stops: a GPU backend
+/// returns from a step before it has run. `None` for work that reads its result back to the host anyway.
+fn time(repeats: Repeats, device: Option<&Device>, mut f: impl FnMut()) -> f64 {
+    let sync = || {
+        if let Some(device) = device {
+            let _ = device.sync();
+        }
+    };
     for _ in 0..repeats.warmup {
         f();
     }
+    sync();
     let start = Instant::now();
     for _ in 0..repeats.timed.max(1) {
         f();
     }
+    sync();
     start.elapsed().as_secs_f64() / repeats.timed.max(1) as f64
 }
 
@@ -84,9 +93,10 @@ fn time(repeats: Repeats, mut f: impl FnMut()) -> f64 {
 /// through each step, as the Learner does: a clone kept the old weights alive, so the optimiser copied every
 /// parameter where it would update it in place.
 fn time_steps<M: Module>(repeats: Repeats, model: M, loss: impl Fn(&M) -> Tensor<1>) -> f64 {
+    let device = model.devices().first().cloned().unwrap_or_default();
     let mut model = Some(model);
     let mut optim = crate::ops::adam_optimizer(&AdamConfig::new());
-    time(repeats, || {
+    time(repeats, Some(&device), || {
         let m = model.take().expect("every step puts the model back");
         let grads = GradientsParams::from_grads(loss(&m).backward(), &m);
         model = Some(optim.step(1e-3, m, grads));
@@ -186,7 +196,7 @@ fn mpnn_train_graphs(
     };
     BenchResult {
         case,
-        device: format!("{choice:?}").to_lowercase(),
+        device: choice.to_string(),
         shape,
         seconds,
         value: graphs as f64 / seconds,
@@ -201,13 +211,13 @@ pub fn mpnn_infer(choice: DeviceChoice, repeats: Repeats) -> BenchResult {
     let edges = complete_graphs(1, 4, &device);
     let psi = Tensor::<2>::random([4, 768], Distribution::Normal(0.0, 1.0), &device);
     let model = paper_mpnn(3).init(&device);
-    let seconds = time(repeats, || {
+    let seconds = time(repeats, Some(&device), || {
         let out = model.forward(psi.clone(), edges.clone());
         let _: Vec<f32> = out.chi.into_data().try_to_vec_as().unwrap_or_default();
     });
     BenchResult {
         case: "mpnn_infer T=3".into(),
-        device: format!("{choice:?}").to_lowercase(),
+        device: choice.to_string(),
         shape: "1 object x 4 parts, psi 768".into(),
         seconds,
         value: seconds * 1e3,
@@ -259,7 +269,7 @@ pub fn dvae_train(
             Some(label) => format!("dvae_train ({label})"),
             None => "dvae_train".into(),
         },
-        device: format!("{choice:?}").to_lowercase(),
+        device: choice.to_string(),
         shape: format!(
             "{} clouds x 1024 points, {} x {} groups, {} tokens of {}",
             clouds.len(),
@@ -280,7 +290,7 @@ pub fn data(repeats: Repeats) -> BenchResult {
     let dir = std::env::temp_dir().join("artigraph-bench-data");
     let capture = CaptureConfig::new();
     let mut index = 0usize;
-    let seconds = time(repeats, || {
+    let seconds = time(repeats, None, || {
         let object = generate(Category::StorageFurniture, index, 11);
         index += 1;
         if object.write(&dir).is_ok()
@@ -325,7 +335,7 @@ pub fn decompose(
     Ok((
         BenchResult {
             case: format!("decompose ({which})"),
-            device: format!("{choice:?}").to_lowercase(),
+            device: choice.to_string(),
             shape: format!("1024 points, 4 parts; ms: {}", stage_ms(&mean)),
             seconds,
             value: seconds * 1e3,
@@ -348,14 +358,14 @@ pub fn logits_product(choice: DeviceChoice, repeats: Repeats) -> BenchResult {
     let groups = config.grouping.num_groups;
     let w_t = Tensor::<2>::random([tokens, inputs], Distribution::Default, &device);
     let f = Tensor::<2>::random([groups, inputs], Distribution::Default, &device);
-    let seconds = time(repeats, || {
+    let seconds = time(repeats, Some(&device), || {
         let out = w_t.clone().matmul(f.clone().transpose()).transpose();
         let _ = out.into_data();
     });
     let gflop = 2.0 * (tokens * inputs * groups) as f64 / 1e9;
     BenchResult {
         case: "logits product (paper)".into(),
-        device: format!("{choice:?}").to_lowercase(),
+        device: choice.to_string(),
         shape: format!(
             "[{tokens}, {inputs}] · [{inputs}, {groups}], {gflop:.2} GFLOP ({:.0} GFLOP/s)",
             gflop / seconds.max(1e-12)
@@ -376,7 +386,7 @@ fn time_decompose(
     let mut total = StageTimes::default();
     let mut runs = 0usize;
     let mut failure = None;
-    let seconds = time(repeats, || match decomposer.decompose_timed(cloud) {
+    let seconds = time(repeats, None, || match decomposer.decompose_timed(cloud) {
         Ok((_, t)) => {
             runs += 1;
             total.prepare += t.prepare;
@@ -435,7 +445,7 @@ pub fn decompose_parts(
     let peak_mib = crate::progress::peak_memory_bytes().map(|b| b as f64 / (1u64 << 20) as f64);
     Ok(BenchResult {
         case: format!("decompose ({parts} parts)"),
-        device: format!("{choice:?}").to_lowercase(),
+        device: choice.to_string(),
         shape: format!(
             "{} points, {} pairs; ms: {}; peak {}",
             cloud.points.len(),

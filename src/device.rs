@@ -2,25 +2,33 @@
 
 use burn::tensor::Device;
 
-/// The `--device` option.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
-#[serde(rename_all = "snake_case")]
+/// The `--device` option: `ndarray`, `flex`, and with the cargo features of the same names `wgpu`, `wgpu:N`
+/// (the N-th discrete GPU), `wgpu:cpu` (a software adapter such as lavapipe), `cuda` and `cuda:N`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DeviceChoice {
     /// Burn's ndarray backend, the one the design card names.
     #[default]
     Ndarray,
     /// Burn's flex backend: newer, and about twice as fast at training the tokenizer.
     Flex,
+    /// A wgpu adapter (Vulkan, Metal, DX12): the modules run their composed tensor-op form.
+    #[cfg(feature = "wgpu")]
+    Wgpu(WgpuAdapter),
+    /// A CUDA GPU by index: the modules run their composed tensor-op form.
+    #[cfg(feature = "cuda")]
+    Cuda(usize),
+}
+
+/// Which wgpu adapter `--device wgpu[:…]` names.
+#[cfg(feature = "wgpu")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WgpuAdapter {
+    /// wgpu's pick: a high-power GPU first, or `CUBECL_WGPU_DEFAULT_DEVICE`.
+    Default,
+    /// The N-th discrete GPU.
+    Discrete(usize),
+    /// A CPU adapter (lavapipe): for tests, not for speed.
+    Cpu,
 }
 
 impl DeviceChoice {
@@ -30,7 +38,105 @@ impl DeviceChoice {
             #[allow(deprecated)]
             DeviceChoice::Ndarray => Device::ndarray(),
             DeviceChoice::Flex => Device::flex(),
+            #[cfg(feature = "wgpu")]
+            DeviceChoice::Wgpu(adapter) => {
+                use burn::tensor::DeviceKind;
+                Device::wgpu(match adapter {
+                    WgpuAdapter::Default => DeviceKind::DefaultDevice,
+                    WgpuAdapter::Discrete(i) => DeviceKind::DiscreteGpu(i),
+                    WgpuAdapter::Cpu => DeviceKind::Cpu,
+                })
+            }
+            #[cfg(feature = "cuda")]
+            DeviceChoice::Cuda(index) => Device::cuda(index),
         }
+    }
+
+    /// Whether the modules run their fused host ops here (ndarray, flex), rather than their composed form.
+    pub fn is_host(self) -> bool {
+        matches!(self, DeviceChoice::Ndarray | DeviceChoice::Flex)
+    }
+}
+
+impl std::fmt::Display for DeviceChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DeviceChoice::Ndarray => f.write_str("ndarray"),
+            DeviceChoice::Flex => f.write_str("flex"),
+            #[cfg(feature = "wgpu")]
+            DeviceChoice::Wgpu(WgpuAdapter::Default) => f.write_str("wgpu"),
+            #[cfg(feature = "wgpu")]
+            DeviceChoice::Wgpu(WgpuAdapter::Discrete(i)) => write!(f, "wgpu:{i}"),
+            #[cfg(feature = "wgpu")]
+            DeviceChoice::Wgpu(WgpuAdapter::Cpu) => f.write_str("wgpu:cpu"),
+            #[cfg(feature = "cuda")]
+            DeviceChoice::Cuda(i) => write!(f, "cuda:{i}"),
+        }
+    }
+}
+
+/// A GPU backend named by a build that does not have it: the message says how to build one that does.
+fn not_built(feature: &str) -> String {
+    format!(
+        "this binary was built without the `{feature}` cargo feature; build with \
+         `cargo run --release --features {feature} --bin …`"
+    )
+}
+
+impl std::str::FromStr for DeviceChoice {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let text = text.trim().to_ascii_lowercase();
+        let (backend, index) = match text.split_once(':') {
+            Some((backend, index)) => (backend, Some(index)),
+            None => (text.as_str(), None),
+        };
+        let number = |index: &str| {
+            index
+                .parse::<usize>()
+                .map_err(|_| format!("`{text}`: `{index}` is not a device index"))
+        };
+        match (backend, index) {
+            ("ndarray", None) => Ok(DeviceChoice::Ndarray),
+            ("flex", None) => Ok(DeviceChoice::Flex),
+            ("ndarray" | "flex", Some(_)) => Err(format!(
+                "`{text}`: {backend} has one device, and takes no index"
+            )),
+            #[cfg(feature = "wgpu")]
+            ("wgpu", None) => Ok(DeviceChoice::Wgpu(WgpuAdapter::Default)),
+            #[cfg(feature = "wgpu")]
+            ("wgpu", Some("cpu")) => Ok(DeviceChoice::Wgpu(WgpuAdapter::Cpu)),
+            #[cfg(feature = "wgpu")]
+            ("wgpu", Some(index)) => Ok(DeviceChoice::Wgpu(WgpuAdapter::Discrete(number(index)?))),
+            #[cfg(not(feature = "wgpu"))]
+            ("wgpu", _) => Err(not_built("wgpu")),
+            #[cfg(feature = "cuda")]
+            ("cuda", index) => Ok(DeviceChoice::Cuda(
+                index.map(number).transpose()?.unwrap_or(0),
+            )),
+            #[cfg(not(feature = "cuda"))]
+            ("cuda", _) => Err(not_built("cuda")),
+            _ => {
+                let _ = number;
+                Err(format!(
+                    "`{text}` is no device: use ndarray, flex, wgpu[:N|:cpu] or cuda[:N]"
+                ))
+            }
+        }
+    }
+}
+
+impl serde::Serialize for DeviceChoice {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for DeviceChoice {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
     }
 }
 
@@ -87,6 +193,52 @@ pub fn keep_freed_memory() -> bool {
 
 #[cfg(test)]
 mod tests {
+    use super::DeviceChoice;
+
+    #[test]
+    fn device_names_round_trip_and_bad_ones_say_why() {
+        for choice in [DeviceChoice::Ndarray, DeviceChoice::Flex] {
+            assert_eq!(choice.to_string().parse::<DeviceChoice>(), Ok(choice));
+        }
+        assert_eq!("NdArray".parse::<DeviceChoice>(), Ok(DeviceChoice::Ndarray));
+        let error = "flex:1".parse::<DeviceChoice>().unwrap_err();
+        assert!(error.contains("takes no index"), "{error}");
+        let error = "tpu".parse::<DeviceChoice>().unwrap_err();
+        assert!(error.contains("no device"), "{error}");
+        #[cfg(not(feature = "wgpu"))]
+        assert!(
+            "wgpu:0"
+                .parse::<DeviceChoice>()
+                .unwrap_err()
+                .contains("--features wgpu")
+        );
+        #[cfg(feature = "wgpu")]
+        {
+            use super::WgpuAdapter;
+            for (text, adapter) in [
+                ("wgpu", WgpuAdapter::Default),
+                ("wgpu:2", WgpuAdapter::Discrete(2)),
+                ("wgpu:cpu", WgpuAdapter::Cpu),
+            ] {
+                let choice = DeviceChoice::Wgpu(adapter);
+                assert_eq!(text.parse::<DeviceChoice>(), Ok(choice));
+                assert_eq!(choice.to_string(), text);
+            }
+            assert!(
+                "wgpu:x"
+                    .parse::<DeviceChoice>()
+                    .unwrap_err()
+                    .contains("not a device index")
+            );
+        }
+        let json = serde_json::to_string(&DeviceChoice::Flex).unwrap();
+        assert_eq!(json, "\"flex\"");
+        assert_eq!(
+            serde_json::from_str::<DeviceChoice>(&json).unwrap(),
+            DeviceChoice::Flex
+        );
+    }
+
     #[test]
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     fn glibc_takes_every_allocator_setting() {

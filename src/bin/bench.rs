@@ -11,15 +11,11 @@ use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use clap::Parser;
 
 #[derive(Debug, Parser)]
-#[command(about = "Benchmark the hot paths on the CPU backends")]
+#[command(about = "Benchmark the hot paths on the CPU backends, or on any device given")]
 struct Args {
-    /// Devices to run on; both by default.
-    #[arg(
-        long,
-        value_enum,
-        value_delimiter = ',',
-        default_value = "ndarray,flex"
-    )]
+    /// Devices to run on, both CPU backends by default: ndarray, flex, or with their cargo features
+    /// wgpu[:N|:cpu] and cuda[:N].
+    #[arg(long, value_delimiter = ',', default_value = "ndarray,flex")]
     device: Vec<DeviceChoice>,
     /// One repetition per case, no warm-up.
     #[arg(long)]

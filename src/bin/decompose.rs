@@ -43,7 +43,8 @@ struct Args {
     /// Draw the parts, axes and names from two viewpoints into this PNG.
     #[arg(long)]
     png: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "ndarray")]
+    /// ndarray, flex, or with their cargo features wgpu[:N|:cpu] and cuda[:N].
+    #[arg(long, default_value = "ndarray")]
     device: DeviceChoice,
 }
 

@@ -66,7 +66,8 @@ struct Args {
     /// T values of the ablations.
     #[arg(long, value_delimiter = ',', default_value = "1,3,5")]
     iterations: Vec<usize>,
-    #[arg(long, value_enum, default_value = "ndarray")]
+    /// ndarray, flex, or with their cargo features wgpu[:N|:cpu] and cuda[:N].
+    #[arg(long, default_value = "ndarray")]
     device: DeviceChoice,
     /// The clouds of the run's test split or of `--data` at the objects' own heading or each at a random one
     /// (default: the run's test split as it was trained, `--data` at the objects' own heading).

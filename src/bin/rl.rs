@@ -22,7 +22,8 @@ use clap::{Parser, Subcommand};
 struct Args {
     #[command(subcommand)]
     command: Command,
-    #[arg(long, value_enum, default_value = "flex", global = true)]
+    /// ndarray, flex, or with their cargo features wgpu[:N|:cpu] and cuda[:N].
+    #[arg(long, default_value = "flex", global = true)]
     device: DeviceChoice,
     /// No progress bars.
     #[arg(long, global = true)]

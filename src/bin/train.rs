@@ -39,7 +39,8 @@ struct Args {
     run: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "all")]
     stage: Stage,
-    #[arg(long, value_enum, default_value = "ndarray")]
+    /// ndarray, flex, or with their cargo features wgpu[:N|:cpu] and cuda[:N].
+    #[arg(long, default_value = "ndarray")]
     device: DeviceChoice,
     /// Continue an interrupted run from its last checkpoint.
     #[arg(long)]

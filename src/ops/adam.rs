@@ -47,7 +47,8 @@ fn flush(x: f32, tiny: f32) -> f32 {
     if x.abs() < tiny { 0.0 } else { x }
 }
 
-/// Adam's update for f32 parameters in one loop; other dtypes go through Burn's Adam.
+/// Adam's update for f32 parameters in one loop; other dtypes, and backends without host buffers, go through
+/// Burn's Adam.
 #[derive(Clone)]
 pub struct FusedAdam {
     beta_1: f32,
@@ -88,7 +89,8 @@ impl Optimizer for FusedAdam {
         let state_f32 = state
             .as_ref()
             .is_none_or(|s| f32s(&s.momentum.moment_1) && f32s(&s.momentum.moment_2));
-        if !(f32s(&tensor) && f32s(&grad) && state_f32) {
+        // On a backend without host buffers, `into_data` would be a round trip to the device and back.
+        if !(f32s(&tensor) && f32s(&grad) && state_f32 && crate::ops::host_ops(&tensor.device())) {
             return self.fallback.step(lr, tensor, grad, state);
         }
         let device = tensor.device();

@@ -18,6 +18,15 @@ pub const PARALLEL_MIN: usize = 1 << 17;
 /// Rows per parallel chunk of [`column_sums`] and [`fill_rows`]; sums within a chunk are f32, across them f64.
 const CHUNK_ROWS: usize = 256;
 
+/// Whether `device`'s backend hands out host buffers (ndarray and flex), so the fused ops run on it; every other
+/// backend runs [`super::composed`]. A property of the backend, so a model's path is fixed by where it lives.
+pub fn host_ops(device: &Device) -> bool {
+    matches!(
+        device.clone().without_autodiff().as_dispatch(),
+        burn::backend::DispatchDevice::NdArray(_) | burn::backend::DispatchDevice::Flex(_)
+    )
+}
+
 /// Host access to a CPU backend's f32 buffers, borrowed where they are contiguous f32 already.
 pub trait HostBuffers: Backend {
     /// Calls `f` with the tensor's shape and values in row-major order.

@@ -10,12 +10,15 @@
 //!   half of a small one.
 //! - [`autodiff`]: recording an op in the autodiff graph and registering its gradients, shared by every op.
 //! - [`adam`]: Adam as one pass over each parameter.
+//! - [`composed`]: every op in Burn's tensor ops, for the backends without host buffers (wgpu, CUDA), and the
+//!   reference each op is tested against. [`host_ops`] picks between them by the tensors' backend.
 //!
 //! The model reaches this module only through the functions re-exported here.
 
 pub mod adam;
 pub mod autodiff;
 pub mod batch_norm;
+pub mod composed;
 pub mod group_norm;
 pub mod helper_thread;
 pub mod host;
@@ -30,6 +33,7 @@ pub mod softmax;
 pub use adam::{FusedAdam, adam_optimizer};
 pub use batch_norm::batch_norm_train;
 pub use group_norm::group_norm_leaky;
+pub use host::host_ops;
 pub use linear::{affine_rows, linear_rows};
 pub use max_pool::max_over_middle;
 pub use message::{EdgeList, relu_message_sum};

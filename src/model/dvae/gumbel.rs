@@ -12,7 +12,18 @@ use crate::ops::softmax::gumbel_softmax_last;
 /// `logits`: [batch, G, num_tokens]; returns the same.
 pub fn gumbel_softmax(logits: Tensor<3>, temperature: f64, hard: bool) -> Tensor<3> {
     let u = logits.random_like(Distribution::Uniform(1e-10, 1.0));
-    let soft = gumbel_softmax_last(logits, u, temperature);
+    gumbel_softmax_with(logits, u, temperature, hard)
+}
+
+/// [`gumbel_softmax`] with its noise from `uniform` ([batch, G, num_tokens], in (0, 1]): the same samples on
+/// any backend, whose random streams differ.
+pub fn gumbel_softmax_with(
+    logits: Tensor<3>,
+    uniform: Tensor<3>,
+    temperature: f64,
+    hard: bool,
+) -> Tensor<3> {
+    let soft = gumbel_softmax_last(logits, uniform, temperature);
     if !hard {
         return soft;
     }

@@ -9,7 +9,7 @@ mod gumbel;
 pub use decoder::FoldingDecoder;
 pub use dgcnn::{Dgcnn, EdgeConv, OutputRows};
 pub use encoder::GroupEncoder;
-pub use gumbel::{cosine_schedule, gumbel_softmax, one_hot_argmax};
+pub use gumbel::{cosine_schedule, gumbel_softmax, gumbel_softmax_with, one_hot_argmax};
 
 use burn::module::Param;
 use burn::prelude::*;
@@ -178,6 +178,22 @@ impl DiscreteVae {
         let logits = self.logits(input);
         let n = logits.dims()[2];
         let sample = gumbel_softmax(logits.clone(), temperature, hard); // [batch, G, N]
+        self.decode(input, logits, sample.reshape([batch * g, n]))
+    }
+
+    /// [`forward`](Self::forward) with the Gumbel noise drawn from `uniform` ([batch, G, num_tokens], in (0, 1]):
+    /// one training step, the same on any backend.
+    pub fn forward_with_noise(
+        &self,
+        input: &GroupedClouds,
+        uniform: Tensor<3>,
+        temperature: f64,
+        hard: bool,
+    ) -> DvaeOutput {
+        let [batch, g, _] = input.centres.dims();
+        let logits = self.logits(input);
+        let n = logits.dims()[2];
+        let sample = gumbel_softmax_with(logits.clone(), uniform, temperature, hard);
         self.decode(input, logits, sample.reshape([batch * g, n]))
     }
 

@@ -37,6 +37,9 @@ pub fn batch_norm_train(
     epsilon: f64,
     relu: bool,
 ) -> (Tensor<2>, Tensor<1>, Tensor<1>) {
+    if !super::host_ops(&x.device()) {
+        return super::composed::batch_norm_train(x, gamma, beta, epsilon, relu);
+    }
     let (y, mean, variance) = <Dispatch as FusedNormBackend>::batch_norm_train(
         x.into_dispatch(),
         gamma.into_dispatch(),
@@ -56,17 +59,11 @@ mod tests {
     use super::*;
     use crate::device::DeviceChoice;
     use burn::tensor::Distribution;
-    use burn::tensor::activation::relu;
     use rand::{RngExt, SeedableRng};
 
-    /// The composed form the op replaces: Burn's tensor ops, biased batch variance.
+    /// The composed form the op replaces, which the backends without host buffers run.
     fn composed(x: Tensor<2>, gamma: Tensor<1>, beta: Tensor<1>, eps: f64, act: bool) -> Tensor<2> {
-        let c = x.dims()[1];
-        let mean = x.clone().mean_dim(0);
-        let centred = x - mean;
-        let variance = centred.clone().powi_scalar(2).mean_dim(0);
-        let y = centred / (variance + eps).sqrt() * gamma.reshape([1, c]) + beta.reshape([1, c]);
-        if act { relu(y) } else { y }
+        crate::ops::composed::batch_norm_train(x, gamma, beta, eps, act).0
     }
 
     #[test]

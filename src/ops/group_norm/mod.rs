@@ -39,6 +39,9 @@ pub fn group_norm_leaky(
     epsilon: f64,
     slope: f64,
 ) -> Tensor<3> {
+    if !super::host_ops(&x.device()) {
+        return super::composed::group_norm_leaky(x, gamma, beta, groups, epsilon, slope);
+    }
     Tensor::from_dispatch(<Dispatch as FusedGroupNormBackend>::group_norm_leaky(
         x.into_dispatch(),
         gamma.into_dispatch(),

@@ -36,6 +36,9 @@ pub fn linear_rows(layer: &Linear, x: Tensor<2>) -> Tensor<2> {
 /// `x` ([m, k]) · `weight` ([k, n]) + `bias` ([n]) as one op: a block of a Linear's weight, or a product with
 /// no bias, whose zero bias takes no gradient.
 pub fn affine_rows(x: Tensor<2>, weight: Tensor<2>, bias: Option<Tensor<1>>) -> Tensor<2> {
+    if !super::host_ops(&x.device()) {
+        return super::composed::affine_rows(x, weight, bias);
+    }
     let bias = bias.unwrap_or_else(|| Tensor::zeros([weight.dims()[1]], &weight.device()));
     Tensor::from_dispatch(<Dispatch as FusedLinearBackend>::linear_rows(
         x.into_dispatch(),

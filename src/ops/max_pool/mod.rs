@@ -22,6 +22,9 @@ pub trait FusedPoolBackend: Backend {
 
 /// [`FusedPoolBackend::max_over_middle`] on tensors: `x` [rows, M, C] to [rows, C].
 pub fn max_over_middle(x: Tensor<3>) -> Tensor<2> {
+    if !super::host_ops(&x.device()) {
+        return super::composed::max_over_middle(x);
+    }
     Tensor::from_dispatch(<Dispatch as FusedPoolBackend>::max_over_middle(
         x.into_dispatch(),
     ))

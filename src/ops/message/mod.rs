@@ -58,7 +58,7 @@ impl EdgeList {
     }
 
     /// Target `t`'s weight in the aggregation: 1 for a sum, one over its in-degree for a mean.
-    fn weight(&self, t: usize, mean: bool) -> f32 {
+    pub(crate) fn weight(&self, t: usize, mean: bool) -> f32 {
         if mean { self.inverse_degree[t] } else { 1.0 }
     }
 }
@@ -83,6 +83,9 @@ pub fn relu_message_sum(
     edges: &Arc<EdgeList>,
     mean: bool,
 ) -> Tensor<2> {
+    if !super::host_ops(&x.device()) {
+        return super::composed::relu_message_sum(x, w, edges, mean);
+    }
     Tensor::from_dispatch(<Dispatch as FusedMessageBackend>::relu_message_sum(
         x.into_dispatch(),
         w.into_dispatch(),

@@ -27,6 +27,9 @@ pub trait FusedNearestBackend: Backend {
 /// [`FusedNearestBackend::nearest_sq_distances`] on tensors, split into its two directions: `a` [batch, P, 3]
 /// and `b` [batch, Q, 3], P and Q above 0, to ([batch, P], [batch, Q]).
 pub fn nearest_sq_distances_both(a: Tensor<3>, b: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
+    if !super::host_ops(&a.device()) {
+        return super::composed::nearest_sq_distances_both(a, b);
+    }
     let p = a.dims()[1];
     let q = b.dims()[1];
     let both: Tensor<2> =

@@ -41,6 +41,9 @@ pub fn pair_linear(
     bias: Tensor<1>,
     edges: &Arc<EdgeList>,
 ) -> Tensor<2> {
+    if !super::host_ops(&x.device()) {
+        return super::composed::pair_linear(x, f, weight, bias, edges);
+    }
     Tensor::from_dispatch(<Dispatch as FusedPairLinearBackend>::pair_linear(
         x.into_dispatch(),
         f.into_dispatch(),

@@ -31,6 +31,9 @@ pub trait FusedSoftmaxBackend: Backend {
 
 /// softmax(`x` / τ) over the last axis of `x` ([batch, G, n]).
 pub fn softmax_last(x: Tensor<3>, temperature: f64) -> Tensor<3> {
+    if !super::host_ops(&x.device()) {
+        return super::composed::softmax_last(x, temperature);
+    }
     let [b, g, n] = x.dims();
     let y = Tensor::<2>::from_dispatch(<Dispatch as FusedSoftmaxBackend>::softmax_rows(
         x.reshape([b * g, n]).into_dispatch(),
@@ -42,6 +45,9 @@ pub fn softmax_last(x: Tensor<3>, temperature: f64) -> Tensor<3> {
 /// softmax((`x` + g) / τ) over the last axis of `x` ([batch, G, n]), g = −ln(−ln u) for `uniform` of the same
 /// shape with values in (0, 1].
 pub fn gumbel_softmax_last(x: Tensor<3>, uniform: Tensor<3>, temperature: f64) -> Tensor<3> {
+    if !super::host_ops(&x.device()) {
+        return super::composed::gumbel_softmax_last(x, uniform, temperature);
+    }
     let [b, g, n] = x.dims();
     let y = Tensor::<2>::from_dispatch(<Dispatch as FusedSoftmaxBackend>::gumbel_softmax_rows(
         x.reshape([b * g, n]).into_dispatch(),
