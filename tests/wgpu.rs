@@ -26,6 +26,9 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use rand::{RngExt, SeedableRng};
 
+/// The tests seed ndarray's shared random stream before drawing initial weights, so they take turns.
+static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn gpu() -> Device {
     let device = DeviceChoice::Wgpu(WgpuAdapter::Default).device();
     assert!(
@@ -82,6 +85,7 @@ fn tokenizer_curve(model: &DiscreteVae, items: &[GroupedCloud], device: &Device)
 
 #[test]
 fn tokenizer_steps_on_wgpu_follow_ndarray() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let config = common::tiny_tokenizer();
     let device = cpu().autodiff();
     device.seed(7);
@@ -143,6 +147,7 @@ fn gnn_curve(model: &Mpnn, device: &Device) -> Vec<f32> {
 
 #[test]
 fn gnn_steps_on_wgpu_follow_ndarray() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let device = cpu().autodiff();
     device.seed(3);
     let model = common::tiny_mpnn()
@@ -161,6 +166,7 @@ fn gnn_steps_on_wgpu_follow_ndarray() {
 /// it on wgpu and on ndarray: the same parts, names and joints, states within rounding.
 #[test]
 fn a_run_trained_on_wgpu_decomposes_alike_on_wgpu_and_ndarray() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let config = common::tiny_run_config(dir.path());
     let gpu = gpu();

@@ -42,6 +42,10 @@ struct Args {
     /// ndarray, flex, or with their cargo features wgpu[:N|:cpu] and cuda[:N].
     #[arg(long, default_value = "ndarray")]
     device: DeviceChoice,
+    /// Train the tokenizer and the GNN on several devices at once (Burn's multi-device strategy), for example
+    /// `cuda:0,cuda:1`; the first is where the rest of the run goes. Sets both stages' `devices`.
+    #[arg(long, value_delimiter = ',', conflicts_with = "device")]
+    devices: Vec<DeviceChoice>,
     /// Continue an interrupted run from its last checkpoint.
     #[arg(long)]
     resume: bool,
@@ -86,11 +90,15 @@ fn run(args: Args) -> Result<()> {
             bail!("--source-root {spec}: the config has no data source named `{name}`");
         }
     }
+    if !args.devices.is_empty() {
+        config.tokenizer.devices = Some(args.devices.clone());
+        config.gnn.devices = Some(args.devices.clone());
+    }
     if args.print_config {
         println!("{config}");
         return Ok(());
     }
-    let device = args.device.device();
+    let device = args.devices.first().unwrap_or(&args.device).device();
     save_run_config(&config)?;
     ensure_run_data(&config, &config.tokenizer_data, "data (tokenizer)")?;
     if args.stage == Stage::Data {

@@ -10,7 +10,7 @@ use burn::prelude::*;
 use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 
-use super::learner::{latest_checkpoint, resume_and_render, trained};
+use super::learner::{latest_checkpoint, on_devices, resume_and_render, trained};
 use super::loader::shuffled_loader;
 use super::metrics::{CdL1Input, KlInput, ScalarMetric, TokensInput, TokensUsedMetric};
 use super::tokens::{
@@ -51,6 +51,10 @@ pub struct TokenizerTrainingConfig {
     pub straight_through: bool,
     #[config(default = 0)]
     pub seed: u64,
+    /// The devices to train on with Burn's multi-device strategy (data-parallel: each device takes a slice of
+    /// every epoch, and their gradients are summed into one optimiser step on the first); `None` or one device
+    /// trains where the run's `--device` is. `train --devices` sets it.
+    pub devices: Option<Vec<crate::device::DeviceChoice>>,
 }
 
 /// One tokenizer step's results, for the loss and the metrics.
@@ -264,7 +268,10 @@ pub fn pretrain_tokenizer(
         .metric_valid_numeric(TokensUsedMetric::default())
         .num_epochs(config.num_epochs)
         .summary();
-    let training = resume_and_render(training, dir, checkpoint);
+    let training = on_devices(
+        resume_and_render(training, dir, checkpoint),
+        config.devices.as_deref(),
+    );
     let model = config.model.init(&device.clone().autodiff());
     let result = training.launch(Learner::new(
         model,

@@ -14,7 +14,7 @@ use burn::train::metric::{Adaptor, ItemLazy, LossInput, LossMetric};
 use burn::train::{InferenceStep, Learner, SupervisedTraining, TrainOutput, TrainStep};
 
 use super::embeddings::PartEmbeddings;
-use super::learner::{latest_checkpoint, resume_and_render, trained};
+use super::learner::{latest_checkpoint, on_devices, resume_and_render, steps_per_epoch, trained};
 use super::loader::shuffled_loader;
 use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
@@ -48,6 +48,10 @@ pub struct GnnTrainingConfig {
     pub cosine_decay: bool,
     #[config(default = 0)]
     pub seed: u64,
+    /// The devices to train on with Burn's multi-device strategy (data-parallel: each device takes a slice of
+    /// every epoch, and their gradients are summed into one optimiser step on the first); `None` or one device
+    /// trains where the run's `--device` is. `train --devices` sets it.
+    pub devices: Option<Vec<crate::device::DeviceChoice>>,
 }
 
 /// Which geometric inputs a model takes beside ψ, read from its config.
@@ -486,12 +490,21 @@ pub fn train_gnn(
         ))
         .num_epochs(config.num_epochs)
         .summary();
-    let training = resume_and_render(training, dir, checkpoint);
+    let training = on_devices(
+        resume_and_render(training, dir, checkpoint),
+        config.devices.as_deref(),
+    );
     let model = GnnModel::new(
         config.model.init(&device.clone().autodiff()),
         &config.weights,
     );
-    let steps = config.num_epochs * train.items.len().div_ceil(config.batch_size.max(1));
+    let devices = config.devices.as_deref();
+    let steps = config.num_epochs
+        * steps_per_epoch(
+            train.items.len(),
+            config.batch_size,
+            devices.map_or(1, <[_]>::len),
+        );
     let scheduler: ModuleLrScheduler = if config.cosine_decay {
         CosineAnnealingLrSchedulerConfig::new(config.learning_rate, steps.max(1))
             .init()

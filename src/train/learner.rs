@@ -3,12 +3,41 @@
 
 use std::path::Path;
 
-use burn::train::{LearnerModel, LearningResult, SupervisedTraining};
+use burn::train::{
+    ExecutionStrategy, LearnerModel, LearningResult, MultiDeviceOptim, SupervisedTraining,
+};
 
 pub use super::checkpoint::latest_checkpoint;
 use super::checkpoint::with_atomic_checkpointers;
 use super::renderer::quiet_renderer;
+use crate::device::DeviceChoice;
 use crate::error::Error;
+
+/// `training` on `devices`: with several, Burn's multi-device strategy, which gives each device a contiguous
+/// slice of every epoch and sums one batch's gradients from each into one optimiser step on the first device;
+/// with one or none, the model's own device.
+pub fn on_devices<M: LearnerModel>(
+    training: SupervisedTraining<M>,
+    devices: Option<&[DeviceChoice]>,
+) -> SupervisedTraining<M> {
+    match devices {
+        Some(devices) if devices.len() > 1 => {
+            let devices = devices.iter().map(|d| d.device()).collect();
+            training.with_training_strategy(
+                ExecutionStrategy::multi(devices, MultiDeviceOptim::OptimMainDevice).into(),
+            )
+        }
+        _ => training,
+    }
+}
+
+/// Optimiser steps in an epoch of `items` in batches of `batch_size` over `devices` devices: one per round of a
+/// batch from each device's slice, so the largest slice's (the last one's) batch count.
+pub fn steps_per_epoch(items: usize, batch_size: usize, devices: usize) -> usize {
+    let devices = devices.max(1);
+    let last_slice = items - (devices - 1) * (items / devices);
+    last_slice.div_ceil(batch_size.max(1))
+}
 
 /// Checkpoints every epoch atomically under `dir/checkpoint`, continues from `checkpoint` when given, and prints
 /// one line per epoch when stdout is no terminal.
