@@ -243,7 +243,10 @@ fn the_gnn_trains_on_two_wgpu_devices_as_on_two_ndarray_ones() {
     let (on_cpu, w_cpu) = train(DeviceChoice::Ndarray, "ndarray x2");
     let (on_gpu, w_gpu) = train(DeviceChoice::Wgpu(WgpuAdapter::Default), "wgpu x2");
     assert_eq!(w_cpu.len(), w_gpu.len());
-    assert_ne!(w_cpu, w_gpu, "wgpu's composed ops round otherwise than ndarray's fused ones");
+    assert_ne!(
+        w_cpu, w_gpu,
+        "wgpu's composed ops round otherwise than ndarray's fused ones"
+    );
     for (a, b) in w_cpu.iter().zip(&w_gpu) {
         assert!((a - b).abs() <= 1e-3 * (1.0 + a.abs()), "{a} against {b}");
     }
