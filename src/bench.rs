@@ -110,7 +110,8 @@ pub fn paper_dvae() -> DvaeConfig {
     run.tokenizer.model
 }
 
-/// The paper's network at the peer's shapes: ψ of 768, hidden 256, language 384, GINE's sum, no geometry.
+/// The paper's network at the peer's shapes: ψ of 768, hidden 256, language 384, GINE's sum, no geometry, and
+/// the paper's four heads alone, as the peer has (the joint axis head is this project's).
 pub fn paper_mpnn(iterations: usize) -> MpnnConfig {
     MpnnConfig::new()
         .with_input_dim(768)
@@ -118,6 +119,7 @@ pub fn paper_mpnn(iterations: usize) -> MpnnConfig {
         .with_pair_geometry_dim(0)
         .with_aggregation(Aggregation::Sum)
         .with_iterations(iterations)
+        .with_axis_hidden(None)
 }
 
 /// `graphs` complete graphs of `parts` parts: [2, graphs · parts · (parts − 1)] edge index.

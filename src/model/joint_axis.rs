@@ -9,6 +9,7 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use super::edge_update::JOINT_VECTOR_DIM;
+use crate::ops::linear::linear_rows;
 
 /// The head's output layout: the axis (3, not yet of unit length), the pivot in cloud units (3) and the span of
 /// the range (radians or cloud units).
@@ -83,7 +84,7 @@ impl JointAxisHead {
         let mut h = Tensor::cat(inputs, 1);
         let last = self.layers.len() - 1;
         for (k, layer) in self.layers.iter().enumerate() {
-            h = layer.forward(h);
+            h = linear_rows(layer, h);
             if k < last {
                 h = relu(h);
             }
