@@ -51,11 +51,6 @@ impl DeviceChoice {
             DeviceChoice::Cuda(index) => Device::cuda(index),
         }
     }
-
-    /// Whether the modules run their fused host ops here (ndarray, flex), rather than their composed form.
-    pub fn is_host(self) -> bool {
-        matches!(self, DeviceChoice::Ndarray | DeviceChoice::Flex)
-    }
 }
 
 impl std::fmt::Display for DeviceChoice {
@@ -83,6 +78,14 @@ fn not_built(feature: &str) -> String {
     )
 }
 
+/// The N of `backend:N` in the device name `text`.
+#[cfg_attr(not(any(feature = "wgpu", feature = "cuda")), allow(dead_code))]
+fn device_index(text: &str, index: &str) -> Result<usize, String> {
+    index
+        .parse()
+        .map_err(|_| format!("`{text}`: `{index}` is not a device index"))
+}
+
 impl std::str::FromStr for DeviceChoice {
     type Err = String;
 
@@ -91,11 +94,6 @@ impl std::str::FromStr for DeviceChoice {
         let (backend, index) = match text.split_once(':') {
             Some((backend, index)) => (backend, Some(index)),
             None => (text.as_str(), None),
-        };
-        let number = |index: &str| {
-            index
-                .parse::<usize>()
-                .map_err(|_| format!("`{text}`: `{index}` is not a device index"))
         };
         match (backend, index) {
             ("ndarray", None) => Ok(DeviceChoice::Ndarray),
@@ -108,21 +106,23 @@ impl std::str::FromStr for DeviceChoice {
             #[cfg(feature = "wgpu")]
             ("wgpu", Some("cpu")) => Ok(DeviceChoice::Wgpu(WgpuAdapter::Cpu)),
             #[cfg(feature = "wgpu")]
-            ("wgpu", Some(index)) => Ok(DeviceChoice::Wgpu(WgpuAdapter::Discrete(number(index)?))),
+            ("wgpu", Some(index)) => Ok(DeviceChoice::Wgpu(WgpuAdapter::Discrete(device_index(
+                &text, index,
+            )?))),
             #[cfg(not(feature = "wgpu"))]
             ("wgpu", _) => Err(not_built("wgpu")),
             #[cfg(feature = "cuda")]
             ("cuda", index) => Ok(DeviceChoice::Cuda(
-                index.map(number).transpose()?.unwrap_or(0),
+                index
+                    .map(|i| device_index(&text, i))
+                    .transpose()?
+                    .unwrap_or(0),
             )),
             #[cfg(not(feature = "cuda"))]
             ("cuda", _) => Err(not_built("cuda")),
-            _ => {
-                let _ = number;
-                Err(format!(
-                    "`{text}` is no device: use ndarray, flex, wgpu[:N|:cpu] or cuda[:N]"
-                ))
-            }
+            _ => Err(format!(
+                "`{text}` is no device: use ndarray, flex, wgpu[:N|:cpu] or cuda[:N]"
+            )),
         }
     }
 }
