@@ -5,11 +5,10 @@ mod common;
 
 use std::path::Path;
 
-use artigraph::asset::synthetic::{Category, generate};
-use artigraph::cloud::{CaptureConfig, SurfaceModel, sample_state, turn_about_z};
+use artigraph::cloud::turn_about_z;
 use artigraph::device::DeviceChoice;
 use artigraph::eval::evaluate::{ablation_iterations, evaluate_run};
-use artigraph::graph::{NameTable, pose_rng};
+use artigraph::graph::NameTable;
 use artigraph::train::run::{
     RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
     ensure_tokenizer, save_run_config,
@@ -35,33 +34,7 @@ fn train(config: &RunConfig) -> artigraph::eval::metrics::DecompositionMetrics {
 
 /// A cloud of an unseen object, in object units, with its labels renamed by `rename`.
 fn object_cloud(dir: &Path, rename: impl Fn(u32) -> u32) -> PartCloud {
-    object_cloud_of(dir, 300, rename)
-}
-
-/// [`object_cloud`] with `points` points.
-fn object_cloud_of(dir: &Path, points: usize, rename: impl Fn(u32) -> u32) -> PartCloud {
-    let object = generate(Category::StorageFurniture, 0, 99);
-    object.write(dir).unwrap();
-    let model = SurfaceModel::load(&dir.join(&object.id)).unwrap();
-    let mut rng = pose_rng(0, model.object.id(), 0);
-    let q = sample_state(&model.object, &mut rng);
-    let capture = CaptureConfig::new()
-        .with_num_points(points)
-        .with_oversample(2);
-    let cloud = model.capture(&q, &capture, &mut rng).unwrap();
-    let mut out = PartCloud::default();
-    for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
-        let s = cloud.scale as f32;
-        out.push(
-            [
-                p[0] * s + cloud.centre[0] as f32,
-                p[1] * s + cloud.centre[1] as f32,
-                p[2] * s + cloud.centre[2] as f32,
-            ],
-            rename(l),
-        );
-    }
-    out
+    common::unseen_cabinet_cloud(dir, 300, rename)
 }
 
 /// Metrics compared as JSON, where a figure with nothing to count (NaN) is `null` on both sides.
@@ -259,7 +232,7 @@ fn a_run_trained_at_random_headings_reads_a_scan_alike_at_eight_headings() {
     let decomposer = Decomposer::with_initial_weights(config, names, &d);
     // As captured (below the model's 1024 points) and thinned from a denser scan.
     for points in [600, 3000] {
-        let cloud = object_cloud_of(dir.path(), points, |l| l);
+        let cloud = common::unseen_cabinet_cloud(dir.path(), points, |l| l);
         let offset = [0.7f32, -1.3, 0.2];
         let at = |angle: f64| {
             let mut c = PartCloud::default();

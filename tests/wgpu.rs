@@ -8,10 +8,8 @@
 
 mod common;
 
-use artigraph::asset::synthetic::{Category, generate};
-use artigraph::cloud::{CaptureConfig, SurfaceModel, sample_state};
+use artigraph::Decomposer;
 use artigraph::device::{DeviceChoice, WgpuAdapter};
-use artigraph::graph::pose_rng;
 use artigraph::model::dvae::DiscreteVae;
 use artigraph::model::loss::{LossTargets, LossWeights, decomposition_loss};
 use artigraph::model::mpnn::Mpnn;
@@ -20,7 +18,6 @@ use artigraph::train::run::{
     ensure_data, ensure_gnn, ensure_part_embeddings, ensure_tokenizer, save_run_config,
 };
 use artigraph::train::tokens::{GroupedCloud, grouped_tensors};
-use artigraph::{Decomposer, PartCloud};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
@@ -177,17 +174,7 @@ fn a_run_trained_on_wgpu_decomposes_alike_on_wgpu_and_ndarray() {
     let metrics = ensure_gnn(&config, &parts, &gpu, false).unwrap();
     assert!(metrics.lang_acc.is_finite(), "{metrics:?}");
 
-    let object = generate(Category::StorageFurniture, 0, 99);
-    object.write(dir.path()).unwrap();
-    let model = SurfaceModel::load(&dir.path().join(&object.id)).unwrap();
-    let mut rng = pose_rng(0, model.object.id(), 0);
-    let q = sample_state(&model.object, &mut rng);
-    let capture = CaptureConfig::new().with_num_points(300).with_oversample(2);
-    let captured = model.capture(&q, &capture, &mut rng).unwrap();
-    let mut cloud = PartCloud::default();
-    for (p, &label) in captured.points.iter().zip(&captured.labels) {
-        cloud.push(*p, label);
-    }
+    let cloud = common::unseen_cabinet_cloud(dir.path(), 300, |l| l);
     let read = |device: &Device| {
         Decomposer::load(config.run_dir(), device)
             .unwrap()

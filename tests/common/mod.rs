@@ -132,3 +132,34 @@ pub fn weight_bits<M: burn::module::Module>(module: &M) -> Vec<u32> {
     module.visit(&mut bits);
     bits.0
 }
+
+/// A labeled cloud of `points` points of a synthetic cabinet that no test run trains on (instance 0 of seed 99),
+/// written under `dir`, at a sampled pose, in object units, its labels renamed by `rename`.
+pub fn unseen_cabinet_cloud(
+    dir: &Path,
+    points: usize,
+    rename: impl Fn(u32) -> u32,
+) -> artigraph::PartCloud {
+    let object = generate(Category::StorageFurniture, 0, 99);
+    object.write(dir).unwrap();
+    let model = SurfaceModel::load(&dir.join(&object.id)).unwrap();
+    let mut rng = artigraph::graph::pose_rng(0, model.object.id(), 0);
+    let q = artigraph::cloud::sample_state(&model.object, &mut rng);
+    let capture = artigraph::cloud::CaptureConfig::new()
+        .with_num_points(points)
+        .with_oversample(2);
+    let cloud = model.capture(&q, &capture, &mut rng).unwrap();
+    let mut out = artigraph::PartCloud::default();
+    for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
+        let s = cloud.scale as f32;
+        out.push(
+            [
+                p[0] * s + cloud.centre[0] as f32,
+                p[1] * s + cloud.centre[1] as f32,
+                p[2] * s + cloud.centre[2] as f32,
+            ],
+            rename(l),
+        );
+    }
+    out
+}
