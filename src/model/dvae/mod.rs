@@ -174,11 +174,7 @@ impl DiscreteVae {
 
     /// Encodes and reconstructs with Gumbel-softmax at `temperature`; `hard` makes the samples one-hot.
     pub fn forward(&self, input: &GroupedClouds, temperature: f64, hard: bool) -> DvaeOutput {
-        let [batch, g, _] = input.centres.dims();
-        let logits = self.logits(input);
-        let n = logits.dims()[2];
-        let sample = gumbel_softmax(logits.clone(), temperature, hard); // [batch, G, N]
-        self.decode(input, logits, sample.reshape([batch * g, n]))
+        self.sample_and_decode(input, None, temperature, hard)
     }
 
     /// [`forward`](Self::forward) with the Gumbel noise drawn from `uniform` ([batch, G, num_tokens], in (0, 1]):
@@ -190,10 +186,24 @@ impl DiscreteVae {
         temperature: f64,
         hard: bool,
     ) -> DvaeOutput {
+        self.sample_and_decode(input, Some(uniform), temperature, hard)
+    }
+
+    /// Logits, Gumbel-softmax samples (noise from `uniform`, else drawn from the backend), then the decoder.
+    fn sample_and_decode(
+        &self,
+        input: &GroupedClouds,
+        uniform: Option<Tensor<3>>,
+        temperature: f64,
+        hard: bool,
+    ) -> DvaeOutput {
         let [batch, g, _] = input.centres.dims();
         let logits = self.logits(input);
         let n = logits.dims()[2];
-        let sample = gumbel_softmax_with(logits.clone(), uniform, temperature, hard);
+        let sample = match uniform {
+            Some(u) => gumbel_softmax_with(logits.clone(), u, temperature, hard),
+            None => gumbel_softmax(logits.clone(), temperature, hard),
+        }; // [batch, G, N]
         self.decode(input, logits, sample.reshape([batch * g, n]))
     }
 
