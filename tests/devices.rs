@@ -3,17 +3,10 @@
 mod common;
 
 use artigraph::device::DeviceChoice;
-use artigraph::train::gnn::{GNN_FILE, load_gnn};
-use artigraph::train::run::{
-    ensure_data, ensure_gnn_in, ensure_part_embeddings, ensure_tokenizer, save_run_config,
-};
+use artigraph::train::run::{ensure_data, ensure_tokenizer, save_run_config};
 
 /// The tests seed the backends' shared random streams, so they take turns.
 static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn values(bits: Vec<u32>) -> Vec<f32> {
-    bits.into_iter().map(f32::from_bits).collect()
-}
 
 /// A tiny run's GNN trained on one device, on ndarray twice and on ndarray beside flex.
 /// - The two pairs split every epoch alike and sum the same gradients, so their weights agree to rounding.
@@ -29,19 +22,8 @@ fn the_gnn_trains_on_two_devices_as_on_one() {
         data.poses_per_instance = 4;
     }
     config.gnn.num_epochs = 20;
-    let cpu = DeviceChoice::Ndarray.device();
-    save_run_config(&config).unwrap();
-    ensure_data(&config.tokenizer_data, &config.generate).unwrap();
-    let (tokenizer, _) = ensure_tokenizer(&config, &cpu, false).unwrap();
-    let parts = ensure_part_embeddings(&config, &tokenizer, &cpu).unwrap();
-    let train = |devices: Option<Vec<DeviceChoice>>, name: &str| {
-        let mut gnn = config.gnn.clone();
-        gnn.devices = devices;
-        let dir = config.run_dir().join(name);
-        let metrics = ensure_gnn_in(&config, &gnn, &dir, &parts, &cpu, false).unwrap();
-        let model = load_gnn(&dir.join(GNN_FILE), &gnn, &cpu).unwrap();
-        (metrics, values(common::weight_bits(&model)))
-    };
+    let parts = common::part_data_of(&config);
+    let train = |devices, name| common::gnn_trained_on(&config, &parts, devices, name);
     use DeviceChoice::{Flex, Ndarray};
     let (one, w_one) = train(None, "one");
     let (two, w_two) = train(Some(vec![Ndarray, Ndarray]), "ndarray x2");

@@ -204,28 +204,13 @@ fn a_run_trained_on_wgpu_decomposes_alike_on_wgpu_and_ndarray() {
 /// same GNN on two ndarray devices, which split each epoch alike.
 #[test]
 fn the_gnn_trains_on_two_wgpu_devices_as_on_two_ndarray_ones() {
-    use artigraph::train::gnn::{GNN_FILE, load_gnn};
-    use artigraph::train::run::ensure_gnn_in;
     let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let config = common::tiny_run_config(dir.path());
-    let cpu = cpu();
-    save_run_config(&config).unwrap();
-    ensure_data(&config.tokenizer_data, &config.generate).unwrap();
-    let (tokenizer, _) = ensure_tokenizer(&config, &cpu, false).unwrap();
-    let parts = ensure_part_embeddings(&config, &tokenizer, &cpu).unwrap();
+    let parts = common::part_data_of(&config);
+    // Both initialised on ndarray; the Learner moves each to its first device.
     let train = |device: DeviceChoice, name: &str| {
-        let mut gnn = config.gnn.clone();
-        gnn.devices = Some(vec![device, device]);
-        let dir = config.run_dir().join(name);
-        // Initialised on ndarray, whose seeded stream both share; the Learner moves it to the first device.
-        let metrics = ensure_gnn_in(&config, &gnn, &dir, &parts, &cpu, false).unwrap();
-        let model = load_gnn(&dir.join(GNN_FILE), &gnn, &cpu).unwrap();
-        let weights: Vec<f32> = common::weight_bits(&model)
-            .into_iter()
-            .map(f32::from_bits)
-            .collect();
-        (metrics, weights)
+        common::gnn_trained_on(&config, &parts, Some(vec![device, device]), name)
     };
     let (on_cpu, w_cpu) = train(DeviceChoice::Ndarray, "ndarray x2");
     let (on_gpu, w_gpu) = train(DeviceChoice::Wgpu(WgpuAdapter::Default), "wgpu x2");

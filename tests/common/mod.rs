@@ -163,3 +163,38 @@ pub fn unseen_cabinet_cloud(
     }
     out
 }
+
+/// `config`'s data, tokenizer and ψ cache, built on ndarray: what the GNN stage starts from.
+pub fn part_data_of(config: &artigraph::train::run::RunConfig) -> artigraph::train::run::PartData {
+    use artigraph::train::run::{
+        ensure_data, ensure_part_embeddings, ensure_tokenizer, save_run_config,
+    };
+    let cpu = artigraph::device::DeviceChoice::Ndarray.device();
+    save_run_config(config).unwrap();
+    ensure_data(&config.tokenizer_data, &config.generate).unwrap();
+    let (tokenizer, _) = ensure_tokenizer(config, &cpu, false).unwrap();
+    ensure_part_embeddings(config, &tokenizer, &cpu).unwrap()
+}
+
+/// `config`'s GNN trained in `<run>/<name>` on `devices` (its `devices` field), initialised on ndarray, whose
+/// seeded stream every backend then shares: its test metrics and its weights, read back on ndarray.
+pub fn gnn_trained_on(
+    config: &artigraph::train::run::RunConfig,
+    parts: &artigraph::train::run::PartData,
+    devices: Option<Vec<artigraph::device::DeviceChoice>>,
+    name: &str,
+) -> (artigraph::eval::metrics::DecompositionMetrics, Vec<f32>) {
+    use artigraph::train::gnn::{GNN_FILE, load_gnn};
+    let cpu = artigraph::device::DeviceChoice::Ndarray.device();
+    let mut gnn = config.gnn.clone();
+    gnn.devices = devices;
+    let dir = config.run_dir().join(name);
+    let metrics =
+        artigraph::train::run::ensure_gnn_in(config, &gnn, &dir, parts, &cpu, false).unwrap();
+    let model = load_gnn(&dir.join(GNN_FILE), &gnn, &cpu).unwrap();
+    let weights = weight_bits(&model)
+        .into_iter()
+        .map(f32::from_bits)
+        .collect();
+    (metrics, weights)
+}
