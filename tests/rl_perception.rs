@@ -6,9 +6,11 @@ mod common;
 use artigraph::Decomposer;
 use artigraph::cloud::{CaptureConfig, SurfaceModel, forward_kinematics};
 use artigraph::device::DeviceChoice;
-use artigraph::rl::door_cloud::{ArtiEstimator, DoorGeometry, PerceptionStats, door_object};
+use artigraph::rl::door_cloud::{
+    ArtiEstimator, DoorGeometry, PerceptionConfig, PerceptionStats, door_object,
+};
 use artigraph::rl::door_env::{DoorConfig, DoorEnv, Setting};
-use artigraph::rl::run::{RlConfig, evaluate_with};
+use artigraph::rl::run::{Reader, RlConfig, evaluate_with};
 use artigraph::train::run::RunConfig;
 
 #[test]
@@ -61,7 +63,18 @@ fn untrained_decomposer() -> Decomposer {
 fn readings_stay_within_the_joint_ranges() {
     let config = DoorConfig::default();
     let run = std::path::Path::new("<untrained>");
-    let mut estimator = ArtiEstimator::new(&config, untrained_decomposer(), run, 0).unwrap();
+    for resample in [false, true] {
+        let perception = PerceptionConfig {
+            read_every: 1,
+            resample,
+        };
+        let estimator =
+            ArtiEstimator::new(&config, untrained_decomposer(), run, 0, &perception).unwrap();
+        check_readings(&config, estimator);
+    }
+}
+
+fn check_readings(config: &DoorConfig, mut estimator: ArtiEstimator) {
     let mut stats = PerceptionStats::default();
     for (handle, hinge) in [(0.0, 0.0), (0.7, 0.01), (1.2, 0.9)] {
         let e = estimator.estimate(handle, hinge).unwrap();
@@ -84,19 +97,88 @@ fn only_a_with_arti_policy_is_given_predicted_states() {
         serde_json::to_string(&config).unwrap(),
     )
     .unwrap();
-    let mut estimator = ArtiEstimator::new(
+    let perception = PerceptionConfig::default();
+    let estimator = ArtiEstimator::new(
         &config.env,
         untrained_decomposer(),
         std::path::Path::new("<untrained>"),
         0,
+        &perception,
     )
     .unwrap();
     let device = DeviceChoice::Flex.device();
-    let err = evaluate_with(dir.path(), 1, &device, true, Some(&mut estimator))
+    let reader = Reader::new(estimator, &perception);
+    let err = evaluate_with(dir.path(), 1, &device, true, Some(reader))
         .unwrap_err()
         .to_string();
     assert!(
         err.contains("config.json") && err.contains("with-arti"),
         "{err}"
+    );
+}
+
+/// Posing one capture's points gives back that capture at its own state, and moves each part's points rigidly
+/// with its link at another: what a reading sees is the door at the asked state.
+#[test]
+fn a_posed_capture_moves_its_parts_rigidly() {
+    use artigraph::cloud::RigidCapture;
+    use rand::SeedableRng;
+    let dir = tempfile::tempdir().unwrap();
+    let config = DoorConfig::default();
+    let object = door_object("door", &DoorGeometry::environment(), &config);
+    object.write(dir.path()).unwrap();
+    let model = SurfaceModel::load(&dir.path().join("door")).unwrap();
+    let capture = CaptureConfig::new().with_num_points(256);
+    let closed = vec![0.0; model.object.joints().len()];
+    let direct = model
+        .capture(&closed, &capture, &mut rand::rngs::StdRng::seed_from_u64(4))
+        .unwrap();
+    let rigid = RigidCapture::new(
+        &model,
+        &closed,
+        &capture,
+        &mut rand::rngs::StdRng::seed_from_u64(4),
+    )
+    .unwrap();
+    let again = rigid.pose(&model.object, &closed).unwrap();
+    assert_eq!(again.labels, direct.labels);
+    for (a, b) in again.points.iter().zip(&direct.points) {
+        assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-5), "{a:?} {b:?}");
+    }
+    // Opened, the frame's points stay where they were in object units and the panel's keep their distances.
+    let mut open = closed.clone();
+    let hinge = model
+        .object
+        .parent_joint(model.object.link_index("link_1").unwrap())
+        .unwrap();
+    open[hinge] = 0.8;
+    let moved = rigid.pose(&model.object, &open).unwrap();
+    assert!(moved.scale.is_finite() && moved.scale > 0.0);
+    let world = |c: &artigraph::cloud::LabeledCloud, i: usize| {
+        let p = c.points[i];
+        [0, 1, 2].map(|k| p[k] as f64 * c.scale + c.centre[k])
+    };
+    let label_of = |link: &str| {
+        let part = model.parts.part_of_link[model.object.link_index(link).unwrap()].unwrap();
+        direct.label_part.iter().position(|&p| p == part).unwrap() as u32
+    };
+    let (frame, panel) = (label_of("link_0"), label_of("link_1"));
+    let of = |label: u32| -> Vec<usize> {
+        (0..direct.labels.len())
+            .filter(|&i| direct.labels[i] == label)
+            .collect()
+    };
+    let dist = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+    for i in of(frame) {
+        assert!(dist(world(&moved, i), world(&direct, i)) < 1e-5);
+    }
+    let panel_points = of(panel);
+    let (i, j) = (panel_points[0], *panel_points.last().unwrap());
+    let before = dist(world(&direct, i), world(&direct, j));
+    let after = dist(world(&moved, i), world(&moved, j));
+    assert!((before - after).abs() < 1e-5, "{before} then {after}");
+    assert!(
+        dist(world(&moved, i), world(&direct, i)) + dist(world(&moved, j), world(&direct, j))
+            > 1e-2
     );
 }

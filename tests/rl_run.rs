@@ -2,7 +2,7 @@
 //! file round-trips; Table 2's Markdown.
 
 use artigraph::device::DeviceChoice;
-use artigraph::rl::door_cloud::PerceptionStats;
+use artigraph::rl::door_cloud::{PerceptionConfig, PerceptionStats};
 use artigraph::rl::door_env::observation_dim;
 use artigraph::rl::door_env::{DoorConfig, Setting};
 use artigraph::rl::replay::{ReplayBuffer, Transition};
@@ -124,6 +124,88 @@ fn a_run_stopped_at_any_episode_resumes_to_the_same_agent() {
     assert!(!stopped.join("agent-3").exists() && !stopped.join("buffer-2.bin").exists());
 }
 
+/// The decomposer the shipped with-predicted-arti runs read with (configs/rl_door.json's run, committed).
+const DECOMPOSER: &str = "checkpoints/rl/decomposer";
+
+/// with-predicted-arti trains on the decomposer's readings, and a run stopped between episodes resumes to the same
+/// agent; evaluation reads with the decomposer its config names, and a missing one is an error that says how to
+/// make it.
+#[test]
+fn a_predicted_arti_run_reads_the_door_in_training_and_resumes_exactly() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let device = DeviceChoice::Flex.device();
+    let config = |episodes, read_every| {
+        let mut c = tiny(episodes).with_setting(Setting::WithPredictedArti);
+        c.decomposer = Some(DECOMPOSER.into());
+        c.perception = Some(PerceptionConfig {
+            read_every,
+            resample: false,
+        });
+        c
+    };
+    let whole = dir.path().join("whole");
+    let reference = train(&whole, &config(3, 2), &device, true).unwrap();
+    let stopped = dir.path().join("stopped");
+    train(&stopped, &config(1, 2), &device, true).unwrap();
+    let resumed = train(&stopped, &config(3, 2), &device, true).unwrap();
+    assert_eq!(
+        predicted_outcome(&whole, &reference, &device),
+        predicted_outcome(&stopped, &resumed, &device)
+    );
+    // Every other step is read: 8 readings in an episode of 15 steps (the first observation's and 7 more).
+    for e in &reference.episodes {
+        let p = e.diagnostics.and_then(|d| d.perception).unwrap();
+        assert_eq!(p.readings, 8, "{p:?}");
+        assert!(p.tree_accuracy > 0.5 && p.hinge_error_deg < 10.0, "{p:?}");
+    }
+    // Another reading cadence is another config.
+    let err = train(&whole, &config(4, 1), &device, true)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another config"), "{err}");
+
+    let result = evaluate(&whole, 1, &device, true).unwrap();
+    assert_eq!(result.perception.unwrap().readings, 8);
+    // Moved away, the decomposer is named as missing, with the commands that make one.
+    let moved = dir.path().join("moved");
+    std::fs::create_dir_all(&moved).unwrap();
+    let mut c = config(3, 2);
+    c.decomposer = Some(dir.path().join("nowhere"));
+    std::fs::write(
+        moved.join("config.json"),
+        serde_json::to_string(&c).unwrap(),
+    )
+    .unwrap();
+    let err = evaluate(&moved, 1, &device, true).unwrap_err().to_string();
+    assert!(
+        err.contains("nowhere") && err.contains("rl_door.json"),
+        "{err}"
+    );
+}
+
+fn predicted_outcome(
+    run: &std::path::Path,
+    progress: &Progress,
+    device: &burn::prelude::Device,
+) -> (Vec<u64>, Vec<u32>) {
+    let config = tiny(0).with_setting(Setting::WithPredictedArti);
+    let agent = Sac::load_policy(
+        config.sac,
+        observation_dim(config.setting),
+        ACTION_DIM,
+        device,
+        &progress.agent_dir(run),
+    )
+    .unwrap();
+    let rewards = progress
+        .episodes
+        .iter()
+        .map(|e| e.reward.to_bits())
+        .collect();
+    (rewards, common::weight_bits(&agent.actor))
+}
+
 #[test]
 fn the_buffer_file_round_trips() {
     let mut buffer = ReplayBuffer::new(3, 2, 1);
@@ -153,6 +235,7 @@ fn the_curve_and_table2_carry_their_figures() {
                 reward: k as f64,
                 success: k == 11,
                 seconds: 1.0,
+                diagnostics: None,
             })
             .collect(),
         env_steps: 6000,
@@ -200,6 +283,16 @@ fn the_curve_and_table2_carry_their_figures() {
                 ms_per_reading: 9.0,
             }),
         },
+        Table2Row {
+            setting: Setting::WithPredictedArti,
+            predicted: false,
+            seed: 0,
+            episodes: 150,
+            env_steps: 75000,
+            success_rate: 0.58,
+            train_seconds: 900.0,
+            perception: None,
+        },
     ];
     let md = table2_markdown(&rows, 100);
     assert!(
@@ -215,12 +308,22 @@ fn the_curve_and_table2_carry_their_figures() {
         "{md}"
     );
     assert!(
-        md.contains("| with-predicted-arti | 0 | 150 | 75000 | 11.0 min | 50.0% |"),
+        md.contains("| with-arti, read at evaluation | 0 | 150 | 75000 | 11.0 min | 50.0% |"),
         "{md}"
     );
     assert!(
-        md.contains("| 0 | 900 | 2.5° | 1.2° | 0.990 | 9.0 ms |")
-            || md.contains("| 0 | 900 | 2.5° | 1.3° | 0.990 | 9.0 ms |"),
+        md.contains("| with-predicted-arti | 0 | 150 | 75000 | 15.0 min | 58.0% |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| with-predicted-arti | 58.0% (1 seeds) |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| with-arti, read at evaluation | 0 | 900 | 2.5° | 1.2° | 0.990 | 9.0 ms |")
+            || md.contains(
+                "| with-arti, read at evaluation | 0 | 900 | 2.5° | 1.3° | 0.990 | 9.0 ms |"
+            ),
         "{md}"
     );
 }

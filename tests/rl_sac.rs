@@ -147,3 +147,77 @@ fn policy_actions_stay_in_the_action_box() {
             .all(|v| (-1.0..=1.0).contains(v))
     );
 }
+
+/// The cause of the collapsed seed's growing α: past the clamp's ends log σ gets no gradient, so no entropy bonus
+/// can widen a policy whose σ fell below e⁻²⁰. The smooth bound always passes one back.
+#[test]
+fn the_smooth_log_std_bound_always_passes_a_gradient() {
+    use artigraph::rl::sac::bound_log_std;
+    use burn::prelude::*;
+    let device = DeviceChoice::Ndarray.device().autodiff();
+    let grads_of = |smooth: bool| {
+        let raw = Tensor::<2>::from_floats([[-30.0, -3.0, 0.0, 1.0, 5.0]], &device).require_grad();
+        let bounded = bound_log_std(raw.clone(), smooth);
+        let values: Vec<f32> = bounded.clone().into_data().try_to_vec::<f32>().unwrap();
+        let grads = bounded.sum().backward();
+        let grad: Vec<f32> = raw
+            .grad(&grads)
+            .unwrap()
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        (values, grad)
+    };
+    let (clamped, clamp_grad) = grads_of(false);
+    assert_eq!(clamped, vec![-20.0, -3.0, 0.0, 1.0, 2.0]);
+    assert_eq!(clamp_grad, vec![0.0, 1.0, 1.0, 1.0, 0.0]);
+    let (smooth, smooth_grad) = grads_of(true);
+    assert!(
+        smooth.iter().all(|v| (-5.0..=2.0).contains(v)),
+        "{smooth:?}"
+    );
+    assert!(smooth.windows(2).all(|w| w[0] < w[1]), "{smooth:?}");
+    assert!(smooth_grad.iter().all(|&g| g > 0.0), "{smooth_grad:?}");
+}
+
+/// α grows while the policy's entropy is below the target; with an unreachable target it would grow for ever,
+/// and the bound stops it at `max_alpha`.
+#[test]
+fn alpha_stays_within_its_bound() {
+    let device = DeviceChoice::Ndarray.device();
+    let mut buffer = ReplayBuffer::new(256, 2, 1);
+    for k in 0..256 {
+        let x = (k as f32 * 0.37).sin();
+        buffer
+            .push(&Transition {
+                obs: vec![x, -x],
+                action: vec![x.signum() * 0.5],
+                reward: x,
+                next_obs: vec![-x, x],
+                terminal: false,
+            })
+            .unwrap();
+    }
+    let final_alpha = |max_alpha: Option<f64>| {
+        let config = SacConfig::new()
+            .with_hidden(16)
+            .with_batch_size(32)
+            .with_learning_rate(0.05)
+            .with_initial_alpha(0.05)
+            .with_target_entropy(Some(50.0))
+            .with_max_alpha(max_alpha);
+        let mut agent = Sac::new(config, 2, 1, &device, 2);
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut alphas = Vec::new();
+        for _ in 0..60 {
+            let batch = buffer.sample(32, &mut rng).unwrap();
+            alphas.push(agent.update(&batch).alpha);
+        }
+        alphas
+    };
+    let free = final_alpha(None);
+    assert!(*free.last().unwrap() > 0.2, "unbounded α ended at {free:?}");
+    let bounded = final_alpha(Some(0.1));
+    assert!(bounded.iter().all(|&a| a <= 0.1 + 1e-6), "{bounded:?}");
+    assert!(*bounded.last().unwrap() > 0.099, "{bounded:?}");
+}

@@ -1,5 +1,5 @@
 //! `rl`: the paper's Table 2. `rl train` trains SAC on the latched door in one setting and seed, `rl eval` prints
-//! a run's success rate over randomised doors, and `rl experiment` runs both settings over 3 seeds and prints the
+//! a run's success rate over randomised doors, and `rl experiment` runs every setting over 3 seeds and prints the
 //! table with the budget it used. Runs resume from their last checkpoint.
 
 use std::path::{Path, PathBuf};
@@ -7,10 +7,10 @@ use std::time::Instant;
 
 use anyhow::Result;
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
-use artigraph::rl::door_cloud::write_door_dataset;
+use artigraph::rl::door_cloud::{PerceptionConfig, write_door_dataset};
 use artigraph::rl::door_env::Setting;
 use artigraph::rl::run::{
-    RlConfig, estimator_for_run, evaluate_with, experiment, plot_runs, train, write_table2,
+    Reader, RlConfig, evaluate_with, experiment, plot_runs, reader_for_run, train, write_table2,
 };
 use burn::prelude::Device;
 use clap::{Parser, Subcommand};
@@ -46,6 +46,12 @@ enum Command {
         episodes: usize,
         #[arg(long)]
         out: PathBuf,
+        /// with-predicted-arti: the decomposer run (configs/rl_door.json's) the policy's angles come from.
+        #[arg(long, default_value = "checkpoints/rl/decomposer")]
+        decomposer: PathBuf,
+        /// with-predicted-arti: control steps per reading, the last reading held in between.
+        #[arg(long, default_value_t = 1)]
+        read_every: usize,
     },
     /// The success rate of a trained run over randomised doors.
     Eval {
@@ -53,10 +59,17 @@ enum Command {
         run: PathBuf,
         #[arg(long, default_value_t = 100)]
         trials: usize,
-        /// A decomposer run trained on the environment's door (configs/rl_door.json): the handle and hinge
-        /// angles come from it, read off a cloud of the door at every control step (`with-predicted-arti`).
+        /// A with-arti run read by a decomposer run trained on the environment's door (configs/rl_door.json):
+        /// the handle and hinge angles come from it, read off a cloud of the door at every control step. A
+        /// with-predicted-arti run reads with the decomposer its config names, without this flag.
         #[arg(long)]
         decomposer: Option<PathBuf>,
+        /// With --decomposer: control steps per reading.
+        #[arg(long, default_value_t = 1)]
+        read_every: usize,
+        /// With --decomposer: sample the door's surface afresh at every reading instead of posing one capture.
+        #[arg(long)]
+        resample: bool,
     },
     /// Both settings over --seeds, then Table 2 (to stdout and OUT/table2.md, rows in OUT/table2.json).
     Experiment {
@@ -68,9 +81,13 @@ enum Command {
         trials: usize,
         #[arg(long, default_value = "checkpoints/rl")]
         out: PathBuf,
-        /// Adds `with-predicted-arti`: each with-arti policy on this decomposer run's readings.
+        /// Adds `with-predicted-arti`, trained and evaluated on this decomposer run's readings, and each
+        /// with-arti policy evaluated on them.
         #[arg(long)]
         decomposer: Option<PathBuf>,
+        /// with-predicted-arti: control steps per reading.
+        #[arg(long, default_value_t = 1)]
+        read_every: usize,
     },
     /// Writes varied copies of the environment's door, the training set of the decomposer that
     /// `--decomposer` reads the door's state with (train it with configs/rl_door.json).
@@ -104,15 +121,35 @@ fn main() -> Result<()> {
                 seed,
                 episodes,
                 out,
+                decomposer,
+                read_every,
             } => {
-                train_command(setting, seed, episodes, &out, &device, quiet)?;
+                let mut config = RlConfig::new()
+                    .with_setting(setting)
+                    .with_seed(seed)
+                    .with_episodes(episodes);
+                if setting.predicted() {
+                    config.decomposer = Some(decomposer);
+                    config.perception = Some(perception(read_every));
+                }
+                train_command(&config, &out, &device, quiet)?;
             }
             Command::Eval {
                 run,
                 trials,
                 decomposer,
+                read_every,
+                resample,
             } => {
-                eval_command(&run, trials, decomposer.as_deref(), &device, quiet)?;
+                let perception = PerceptionConfig {
+                    resample,
+                    ..perception(read_every)
+                };
+                let reader = match decomposer {
+                    Some(dir) => Some(reader_for_run(&run, &dir, Some(perception), &device)?),
+                    None => None,
+                };
+                eval_command(&run, trials, reader, &device, quiet)?;
             }
             Command::DoorData {
                 out,
@@ -141,9 +178,13 @@ fn main() -> Result<()> {
                 trials,
                 out,
                 decomposer,
+                read_every,
             } => {
                 let start = Instant::now();
-                let base = RlConfig::new().with_episodes(episodes);
+                let mut base = RlConfig::new().with_episodes(episodes);
+                if decomposer.is_some() {
+                    base.perception = Some(perception(read_every));
+                }
                 let rows = experiment(
                     &out,
                     &base,
@@ -162,20 +203,17 @@ fn main() -> Result<()> {
     })
 }
 
+/// Readings every `read_every` steps, of one capture posed at each.
+fn perception(read_every: usize) -> PerceptionConfig {
+    PerceptionConfig {
+        read_every: read_every.max(1),
+        ..PerceptionConfig::default()
+    }
+}
+
 /// Trains one SAC run and says what it did.
-fn train_command(
-    setting: Setting,
-    seed: u64,
-    episodes: usize,
-    out: &Path,
-    device: &Device,
-    quiet: bool,
-) -> Result<()> {
-    let config = RlConfig::new()
-        .with_setting(setting)
-        .with_seed(seed)
-        .with_episodes(episodes);
-    let progress = train(out, &config, device, quiet)?;
+fn train_command(config: &RlConfig, out: &Path, device: &Device, quiet: bool) -> Result<()> {
+    let progress = train(out, config, device, quiet)?;
     let successes = progress.episodes.iter().filter(|e| e.success).count();
     println!(
         "{} episodes, {} env steps, {} updates; {successes} training episodes opened the door; curve in {} and curve.png",
@@ -191,15 +229,11 @@ fn train_command(
 fn eval_command(
     run: &Path,
     trials: usize,
-    decomposer: Option<&Path>,
+    reader: Option<Reader>,
     device: &Device,
     quiet: bool,
 ) -> Result<()> {
-    let mut estimator = match decomposer {
-        Some(dir) => Some(estimator_for_run(run, dir, device)?),
-        None => None,
-    };
-    let result = evaluate_with(run, trials, device, quiet, estimator.as_mut())?;
+    let result = evaluate_with(run, trials, device, quiet, reader)?;
     println!(
         "success rate {:.1}% ({} of {} randomised doors)",
         100.0 * result.rate(),

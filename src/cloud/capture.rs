@@ -176,6 +176,75 @@ impl SurfaceModel {
     }
 }
 
+/// One capture's points held in their own links' frames, so the object can be posed again without sampling
+/// again: a rigid part's points move with it. Posing costs the forward kinematics, a transform per point and the
+/// normalisation, where a capture samples the surface afresh and runs farthest-point sampling over it (in the
+/// robot experiment's loop, where the door is read at every control step).
+#[derive(Debug, Clone)]
+pub struct RigidCapture {
+    /// Per point, its link and its position in that link's frame.
+    points: Vec<(usize, Point3<f64>)>,
+    labels: Vec<u32>,
+    label_part: Vec<usize>,
+    yaw: UnitQuaternion<f64>,
+}
+
+impl RigidCapture {
+    /// Captures `model` once in state `q`, as [`SurfaceModel::capture`] does, and keeps the points per link.
+    pub fn new(
+        model: &SurfaceModel,
+        q: &[f64],
+        config: &CaptureConfig,
+        rng: &mut impl rand::Rng,
+    ) -> crate::Result<Self> {
+        let cloud = model.capture(q, config, rng)?;
+        let poses = forward_kinematics(&model.object, q);
+        let centre = Vector3::from(cloud.centre);
+        let points = cloud
+            .points
+            .iter()
+            .zip(&cloud.labels)
+            .map(|(p, &label)| {
+                let link = model.parts.parts[cloud.label_part[label as usize]].link;
+                let scaled = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64) * cloud.scale;
+                let world = cloud.yaw.inverse() * (scaled + centre);
+                (
+                    link,
+                    poses[link].inverse_transform_point(&Point3::from(world)),
+                )
+            })
+            .collect();
+        Ok(Self {
+            points,
+            labels: cloud.labels,
+            label_part: cloud.label_part,
+            yaw: cloud.yaw,
+        })
+    }
+
+    /// The same points with `object` in state `q`, normalised as a capture is, with the same labels.
+    pub fn pose(&self, object: &ArticulatedObject, q: &[f64]) -> crate::Result<LabeledCloud> {
+        let poses = forward_kinematics(object, q);
+        let world: Vec<[f64; 3]> = self
+            .points
+            .iter()
+            .map(|(link, p)| (self.yaw * (poses[*link] * p).coords).into())
+            .collect();
+        let (points, centre, scale) = normalize_cloud(&world).ok_or_else(|| Error::Invalid {
+            path: object.source().to_path_buf(),
+            problem: "the posed cloud has no extent".into(),
+        })?;
+        Ok(LabeledCloud {
+            points,
+            labels: self.labels.clone(),
+            label_part: self.label_part.clone(),
+            centre,
+            scale,
+            yaw: self.yaw,
+        })
+    }
+}
+
 /// Centres `points` on their centroid and scales them into the unit sphere, as every capture is; returns the
 /// points, the centre and the scale (object units per cloud unit), or `None` when the points have no extent.
 pub fn normalize_cloud(points: &[[f64; 3]]) -> Option<(Vec<[f32; 3]>, [f64; 3], f64)> {

@@ -10,7 +10,8 @@ mod part_geometry;
 mod surface;
 
 pub use capture::{
-    CaptureConfig, LabeledCloud, SurfaceModel, normalize_cloud, principal_heading, turn_about_z,
+    CaptureConfig, LabeledCloud, RigidCapture, SurfaceModel, normalize_cloud, principal_heading,
+    turn_about_z,
 };
 pub use chamfer_floor::{ChamferFloor, chamfer_floor};
 pub use fps::{farthest_point_sampling, part_seeded_fps};

@@ -15,7 +15,7 @@ use super::door_env::{
     PANEL_HEIGHT, PANEL_THICKNESS, POST_CENTRE, POST_HALF, STEM_HALF, lever_pivot,
 };
 use crate::asset::synthetic::{Category, Mount, SyntheticObject, boxes, cuboid};
-use crate::cloud::{CaptureConfig, SurfaceModel};
+use crate::cloud::{CaptureConfig, RigidCapture, SurfaceModel};
 use crate::decomposer::{Decomposer, PartCloud};
 use crate::error::{Error, Result};
 
@@ -180,6 +180,39 @@ impl PerceptionStats {
         self.ms_per_reading = mean(self.ms_per_reading, 1e3 * estimate.seconds);
         self.readings += 1;
     }
+
+    /// Folds another set of totals in, as if its readings had been added one by one.
+    pub fn merge(&mut self, other: &PerceptionStats) {
+        let (a, b) = (self.readings as f64, other.readings as f64);
+        if a + b == 0.0 {
+            return;
+        }
+        let mean = |x: f64, y: f64| (x * a + y * b) / (a + b);
+        self.handle_error_deg = mean(self.handle_error_deg, other.handle_error_deg);
+        self.hinge_error_deg = mean(self.hinge_error_deg, other.hinge_error_deg);
+        self.tree_accuracy = mean(self.tree_accuracy, other.tree_accuracy);
+        self.ms_per_reading = mean(self.ms_per_reading, other.ms_per_reading);
+        self.readings += other.readings;
+    }
+}
+
+/// How the door is read in the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct PerceptionConfig {
+    /// Control steps per reading; the observation holds the last reading in between.
+    pub read_every: usize,
+    /// Sample the door's surface afresh at every reading, as the dataset's clouds are. Off, one capture's points
+    /// are posed at each reading's state instead, which skips the sampling and the farthest-point pass.
+    pub resample: bool,
+}
+
+impl Default for PerceptionConfig {
+    fn default() -> Self {
+        Self {
+            read_every: 1,
+            resample: false,
+        }
+    }
 }
 
 /// The decomposer and the door's surface model: angles in, angles as perceived out.
@@ -187,6 +220,8 @@ pub struct ArtiEstimator {
     decomposer: Decomposer,
     model: SurfaceModel,
     capture: CaptureConfig,
+    /// The one capture posed at every reading, unless readings resample the surface.
+    rigid: Option<RigidCapture>,
     rng: StdRng,
     hinge_joint: usize,
     handle_joint: usize,
@@ -196,13 +231,15 @@ pub struct ArtiEstimator {
 }
 
 impl ArtiEstimator {
-    /// The door of `config` with the trained run in `decomposer_dir` (a run on the synthetic `door` category).
-    /// The object is written once to a scratch folder and loaded through the same loader as the dataset's.
+    /// The door of `config` with the trained run in `decomposer_dir` (a run on the synthetic `door` category),
+    /// read as `perception` says. The object is written once to a scratch folder and loaded through the same
+    /// loader as the dataset's.
     pub fn new(
         config: &DoorConfig,
         decomposer: Decomposer,
         decomposer_dir: &Path,
         seed: u64,
+        perception: &PerceptionConfig,
     ) -> Result<Self> {
         let object = door_object("rl_door", &DoorGeometry::environment(), config);
         let scratch = scratch_dir();
@@ -227,6 +264,13 @@ impl ArtiEstimator {
                 .and_then(|l| model.parts.part_of_link[l])
                 .ok_or_else(|| invalid("the door object lost a part"))
         };
+        let mut rng = StdRng::seed_from_u64(seed);
+        let rigid = if perception.resample {
+            None
+        } else {
+            let closed = vec![0.0; model.object.joints().len()];
+            Some(RigidCapture::new(&model, &closed, &capture, &mut rng)?)
+        };
         Ok(Self {
             hinge_joint: joint_to("link_1")?,
             handle_joint: joint_to("link_2")?,
@@ -235,8 +279,14 @@ impl ArtiEstimator {
             decomposer,
             model,
             capture,
-            rng: StdRng::seed_from_u64(seed),
+            rigid,
+            rng,
         })
+    }
+
+    /// Restarts the generator that resampled readings draw from.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = StdRng::seed_from_u64(seed);
     }
 
     /// Captures the door with the lever at `handle` and the panel at `hinge` (radians) and decomposes it. A joint
@@ -246,7 +296,10 @@ impl ArtiEstimator {
         let mut q = vec![0.0; self.model.object.joints().len()];
         q[self.hinge_joint] = hinge.clamp(0.0, self.limits[0]);
         q[self.handle_joint] = handle.clamp(0.0, self.limits[1]);
-        let captured = self.model.capture(&q, &self.capture, &mut self.rng)?;
+        let captured = match &self.rigid {
+            Some(rigid) => rigid.pose(&self.model.object, &q)?,
+            None => self.model.capture(&q, &self.capture, &mut self.rng)?,
+        };
         let label = |part: usize| {
             captured
                 .label_part

@@ -20,11 +20,29 @@ pub enum Setting {
     WithoutArti,
     /// Handle and hinge angles in the observation and in the shaped reward.
     WithArti,
+    /// As `with-arti`, but the handle and hinge angles the policy sees, in training as in evaluation, are the
+    /// project's decomposer's readings of the door's cloud; the reward stays on the simulator's angles.
+    WithPredictedArti,
 }
 
 impl Setting {
+    /// The observation carries the handle and hinge angles and the reward is shaped by them.
     pub fn informed(self) -> bool {
-        self == Setting::WithArti
+        self != Setting::WithoutArti
+    }
+
+    /// The angles in the observation are the decomposer's readings.
+    pub fn predicted(self) -> bool {
+        self == Setting::WithPredictedArti
+    }
+
+    /// The name of the setting on the command line, in run folders and in Table 2.
+    pub fn name(self) -> &'static str {
+        match self {
+            Setting::WithoutArti => "without-arti",
+            Setting::WithArti => "with-arti",
+            Setting::WithPredictedArti => "with-predicted-arti",
+        }
     }
 }
 
@@ -471,6 +489,14 @@ impl DoorEnv {
 
     pub fn joint_angles(&self) -> [f64; DOF] {
         std::array::from_fn(|i| self.coordinate(self.arm[i], 3) as f64)
+    }
+
+    /// Some arm joint is within `margin` radians of one of its limits.
+    pub fn at_joint_limit(&self, margin: f64) -> bool {
+        self.joint_angles()
+            .iter()
+            .enumerate()
+            .any(|(i, &q)| q < panda::LOWER[i] + margin || q > panda::UPPER[i] - margin)
     }
 
     pub fn finger_positions(&self) -> [f64; 2] {

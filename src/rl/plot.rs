@@ -7,7 +7,7 @@ use plotters::prelude::*;
 use crate::error::Error;
 use crate::fonts::{font_registered, temp_png};
 
-/// One line: its label, its colour group (0 or 1), and (episode, mean reward) points.
+/// One line: its label, its colour group (0, 1 or 2: a hue per setting), and (episode, mean reward) points.
 pub struct Curve {
     pub label: String,
     pub group: usize,
@@ -53,9 +53,14 @@ pub fn plot_curves(path: &Path, title: &str, curves: &[Curve]) -> crate::Result<
         let palette = [
             [RED, MAGENTA, RGBColor(160, 40, 0)],
             [BLUE, CYAN, RGBColor(0, 110, 60)],
+            [
+                RGBColor(200, 130, 0),
+                RGBColor(120, 80, 0),
+                RGBColor(230, 190, 40),
+            ],
         ];
         for (k, curve) in curves.iter().enumerate() {
-            let colour = palette[curve.group.min(1)][k % 3];
+            let colour = palette[curve.group.min(2)][k % 3];
             let series = chart
                 .draw_series(LineSeries::new(
                     curve.points.iter().copied(),

@@ -8,7 +8,7 @@ use burn::prelude::*;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
-use super::door_cloud::{ArtiEstimator, PerceptionStats};
+use super::door_cloud::{ArtiEstimator, PerceptionConfig, PerceptionStats};
 use super::door_env::{DoorConfig, DoorEnv, PROPRIO_DIM, Setting, observation_dim};
 use super::plot::{Curve, plot_curves};
 use super::replay::{ReplayBuffer, Transition};
@@ -37,12 +37,87 @@ pub struct RlConfig {
     /// Episodes between checkpoints.
     #[config(default = 10)]
     pub checkpoint_every: usize,
+    /// The decomposer run (configs/rl_door.json's) whose readings a `with-predicted-arti` policy sees. A
+    /// relative path is taken from the working directory, else from the run folder.
+    pub decomposer: Option<PathBuf>,
+    /// How that decomposer reads the door; absent, one posed capture read at every step.
+    pub perception: Option<PerceptionConfig>,
 }
 
 impl RlConfig {
     /// The config a run folder was started with.
     pub fn of_run(dir: &Path) -> crate::Result<Self> {
         read_json(&dir.join("config.json"))
+    }
+
+    /// The estimator a `with-predicted-arti` run (in folder `dir`) reads the door with; `None` in the other
+    /// settings. A missing decomposer is an error that says how to make one.
+    pub fn estimator(&self, dir: &Path, device: &Device) -> crate::Result<Option<ArtiEstimator>> {
+        if !self.setting.predicted() {
+            return Ok(None);
+        }
+        let config_path = dir.join("config.json");
+        let Some(path) = &self.decomposer else {
+            return Err(Error::Invalid {
+                path: config_path,
+                problem: "a with-predicted-arti run needs a decomposer (rl train --decomposer DIR)"
+                    .into(),
+            });
+        };
+        let found = [path.clone(), dir.join(path)]
+            .into_iter()
+            .find(|p| p.join("config.json").exists())
+            .ok_or_else(|| Error::Invalid {
+                path: path.clone(),
+                problem: format!(
+                    "the decomposer {} names is missing; make it with `rl door-data` and `train --config \
+                     configs/rl_door.json` (about 5 min)",
+                    config_path.display()
+                ),
+            })?;
+        let model = Decomposer::load(&found, device)?;
+        let perception = self.perception.unwrap_or_default();
+        ArtiEstimator::new(&self.env, model, &found, self.seed, &perception).map(Some)
+    }
+}
+
+/// The handle and hinge angles of the observation read by the decomposer every `read_every` steps and held in
+/// between, with running totals of the readings against the simulator's angles.
+pub struct Reader {
+    estimator: ArtiEstimator,
+    read_every: usize,
+    held: [f32; 2],
+    pub stats: PerceptionStats,
+}
+
+impl Reader {
+    /// Starts an episode: fresh totals, and the estimator's generator (used when readings resample the surface)
+    /// restarted from `seed`, so that a resumed run reads what an uninterrupted one does.
+    pub fn start_episode(&mut self, seed: u64) {
+        self.stats = PerceptionStats::default();
+        self.estimator.reseed(seed);
+    }
+
+    pub fn new(estimator: ArtiEstimator, perception: &PerceptionConfig) -> Self {
+        Self {
+            estimator,
+            read_every: perception.read_every.max(1),
+            held: [0.0; 2],
+            stats: PerceptionStats::default(),
+        }
+    }
+
+    /// Writes the angles the policy sees at control step `step` of an episode into `obs`: a fresh reading of
+    /// `env`'s door on every `read_every`-th step from the first, the last one otherwise.
+    pub fn observe(&mut self, env: &DoorEnv, obs: &mut [f32], step: usize) -> crate::Result<()> {
+        if step.is_multiple_of(self.read_every) {
+            let (handle, hinge) = (env.handle_angle(), env.hinge_angle());
+            let estimate = self.estimator.estimate(handle, hinge)?;
+            self.stats.add(&estimate, handle, hinge);
+            self.held = [estimate.handle as f32, estimate.hinge as f32];
+        }
+        obs[PROPRIO_DIM..PROPRIO_DIM + 2].copy_from_slice(&self.held);
+        Ok(())
     }
 }
 
@@ -53,6 +128,30 @@ pub struct EpisodeRecord {
     /// The hinge passed the success angle at some step.
     pub success: bool,
     pub seconds: f64,
+    /// What the agent looked like over the episode, for telling a collapsing run from a learning one; absent in
+    /// runs written before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diagnostics: Option<EpisodeDiagnostics>,
+}
+
+/// Per-episode means of the agent's state: the temperature and entropy SAC tunes, how often its actions sat at
+/// the bounds, and how often the arm sat at a joint limit.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeDiagnostics {
+    /// α at the episode's end.
+    pub alpha: f64,
+    /// Mean over the episode's updates of −log π on their batches.
+    pub entropy: f64,
+    /// Mean over the episode's updates of the share of log σ at an end of its bound.
+    #[serde(alias = "log_std_at_max")]
+    pub log_std_pinned: f64,
+    /// The share of the episode's action components with |a| > 0.99.
+    pub saturation: f64,
+    /// The share of the episode's steps with some arm joint within 0.05 rad of a limit.
+    pub at_joint_limit: f64,
+    /// How well the decomposer read the door over the episode, in `with-predicted-arti`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perception: Option<PerceptionStats>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -128,8 +227,8 @@ pub fn curve_csv(progress: &Progress) -> String {
 /// A run's line in the plots: (episode, mean reward of the last 10), labelled by setting and seed.
 fn run_curve(config: &RlConfig, progress: &Progress) -> Curve {
     Curve {
-        label: format!("{} seed {}", setting_name(config.setting), config.seed),
-        group: config.setting.informed() as usize,
+        label: format!("{} seed {}", config.setting.name(), config.seed),
+        group: config.setting as usize,
         points: (0..progress.episodes.len())
             .map(|k| ((k + 1) as f64, moving_mean(&progress.episodes, k)))
             .collect(),
@@ -182,6 +281,9 @@ pub fn train(
     quiet: bool,
 ) -> crate::Result<Progress> {
     let (mut agent, mut buffer, mut progress) = open_run(dir, config, device)?;
+    let mut reader = config
+        .estimator(dir, device)?
+        .map(|e| Reader::new(e, &config.perception.unwrap_or_default()));
     let bar = crate::progress::bar(config.episodes as u64, "episodes");
     if quiet {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -191,19 +293,24 @@ pub fn train(
         let start = Instant::now();
         let seed = episode_seed(config.seed, progress.episodes.len());
         agent.reseed(seed);
+        if let Some(reader) = reader.as_mut() {
+            reader.start_episode(seed.rotate_left(29));
+        }
         let mut rng = StdRng::seed_from_u64(seed.rotate_left(17));
-        let (reward, success) = run_episode(
+        let (reward, success, diagnostics) = run_episode(
             dir,
             config,
             &mut agent,
             &mut buffer,
             &mut progress,
             &mut rng,
+            reader.as_mut(),
         )?;
         progress.episodes.push(EpisodeRecord {
             reward,
             success,
             seconds: start.elapsed().as_secs_f64(),
+            diagnostics: Some(diagnostics),
         });
         let mean = moving_mean(&progress.episodes, progress.episodes.len() - 1);
         bar.set_message(format!("mean R {mean:.1}"));
@@ -246,6 +353,7 @@ fn open_run(
         || saved.seed != config.seed
         || serde_json::to_value(&saved.sac).ok() != serde_json::to_value(&config.sac).ok()
         || saved.env != config.env
+        || saved.perception != config.perception
     {
         return Err(Error::Invalid {
             path: config_path,
@@ -272,7 +380,8 @@ fn open_run(
 }
 
 /// The next episode, on the door of its seed: random actions through the warm-up, the agent's after, and the
-/// agent's updates once the warm-up is over. Returns the episode's total reward and whether it opened the door.
+/// agent's updates once the warm-up is over. Returns the episode's total reward, whether it opened the door, and
+/// what the agent looked like.
 fn run_episode(
     dir: &Path,
     config: &RlConfig,
@@ -280,7 +389,8 @@ fn run_episode(
     buffer: &mut ReplayBuffer,
     progress: &mut Progress,
     rng: &mut StdRng,
-) -> crate::Result<(f64, bool)> {
+    mut reader: Option<&mut Reader>,
+) -> crate::Result<(f64, bool, EpisodeDiagnostics)> {
     let episode = progress.episodes.len() as u64;
     let mut env = DoorEnv::new(
         config.env.clone(),
@@ -288,7 +398,12 @@ fn run_episode(
         config.seed.wrapping_mul(1_000_003).wrapping_add(episode),
     );
     let mut obs = env.observation();
+    if let Some(reader) = reader.as_deref_mut() {
+        reader.observe(&env, &mut obs, 0)?;
+    }
     let (mut total, mut success) = (0.0, false);
+    let mut diag = EpisodeDiagnostics::default();
+    let (mut steps, mut updates) = (0usize, 0usize);
     loop {
         let action = if progress.env_steps < config.sac.warmup_steps {
             agent.random_action()
@@ -296,7 +411,13 @@ fn run_episode(
             agent.act(&obs, false)
         };
         let a = [action[0], action[1], action[2], action[3]];
-        let step = env.step(&a);
+        diag.saturation += a.iter().filter(|v| v.abs() > 0.99).count() as f64 / a.len() as f64;
+        let mut step = env.step(&a);
+        diag.at_joint_limit += env.at_joint_limit(0.05) as u8 as f64;
+        steps += 1;
+        if let Some(reader) = reader.as_deref_mut() {
+            reader.observe(&env, &mut step.observation, steps)?;
+        }
         total += step.reward;
         success |= step.success;
         buffer
@@ -316,13 +437,23 @@ fn run_episode(
         if progress.env_steps >= config.sac.warmup_steps {
             for _ in 0..config.sac.updates_per_step {
                 if let Some(batch) = buffer.sample(config.sac.batch_size, rng) {
-                    agent.update(&batch);
+                    let stats = agent.update(&batch);
+                    diag.entropy += stats.entropy;
+                    diag.log_std_pinned += stats.log_std_pinned;
+                    updates += 1;
                     progress.updates += 1;
                 }
             }
         }
         if step.done {
-            return Ok((total, success));
+            let (steps, updates) = (steps.max(1) as f64, updates.max(1) as f64);
+            diag.saturation /= steps;
+            diag.at_joint_limit /= steps;
+            diag.entropy /= updates;
+            diag.log_std_pinned /= updates;
+            diag.perception = reader.as_ref().map(|r| r.stats);
+            diag.alpha = agent.alpha();
+            return Ok((total, success, diag));
         }
     }
 }
@@ -352,24 +483,37 @@ pub fn evaluate(
     evaluate_with(dir, trials, device, quiet, None)
 }
 
-/// [`evaluate`], with the handle and hinge angles in the observation read by `perception` from a cloud of the
-/// door at every control step instead of taken from the simulator (`with-predicted-arti`). The run must be a
-/// `with-arti` one: its policy is the one that reads those angles.
+/// [`evaluate`], with the handle and hinge angles in the observation read by the decomposer from a cloud of the
+/// door: always for a `with-predicted-arti` run (with the decomposer and reading its config names), and for a
+/// `with-arti` run when `reader` is given (its policy was trained on the simulator's angles).
 pub fn evaluate_with(
     dir: &Path,
     trials: usize,
     device: &Device,
     quiet: bool,
-    mut perception: Option<&mut ArtiEstimator>,
+    reader: Option<Reader>,
 ) -> crate::Result<EvalResult> {
     let config: RlConfig = read_json(&dir.join("config.json"))?;
-    if perception.is_some() && config.setting != Setting::WithArti {
+    if reader.is_some() && config.setting != Setting::WithArti {
         return Err(Error::Invalid {
             path: dir.join("config.json"),
-            problem: "predicted articulation states need a with-arti run, whose policy reads them"
-                .into(),
+            problem: format!(
+                "a decomposer is given only to a with-arti run, whose policy reads the angles; a {} run {}",
+                config.setting.name(),
+                if config.setting.predicted() {
+                    "reads with the decomposer its config names"
+                } else {
+                    "has no angles to read"
+                }
+            ),
         });
     }
+    let mut reader = match reader {
+        Some(reader) => Some(reader),
+        None => config
+            .estimator(dir, device)?
+            .map(|e| Reader::new(e, &config.perception.unwrap_or_default())),
+    };
     // A run's last checkpoint, or a bare `agent/` beside the config (a policy copied out of its run).
     let progress_file = dir.join("progress.json");
     let agent_dir = if progress_file.exists() {
@@ -377,12 +521,11 @@ pub fn evaluate_with(
     } else {
         dir.join("agent")
     };
-    let mut agent = Sac::load(
+    let mut agent = Sac::load_policy(
         config.sac.clone(),
         observation_dim(config.setting),
         ACTION_DIM,
         device,
-        0,
         &agent_dir,
     )?;
     let bar = crate::progress::bar(trials as u64, "trials");
@@ -390,47 +533,38 @@ pub fn evaluate_with(
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let mut stats = PerceptionStats::default();
-    // The simulator's angles in `obs`, replaced by what the decomposer reads when it is there.
-    let mut perceive = |env: &DoorEnv, obs: &mut [f32], stats: &mut PerceptionStats| {
-        let Some(estimator) = perception.as_deref_mut() else {
-            return Ok(());
-        };
-        let (handle, hinge) = (env.handle_angle(), env.hinge_angle());
-        let estimate = estimator.estimate(handle, hinge)?;
-        stats.add(&estimate, handle, hinge);
-        obs[PROPRIO_DIM] = estimate.handle as f32;
-        obs[PROPRIO_DIM + 1] = estimate.hinge as f32;
-        crate::Result::Ok(())
-    };
     let mut successes = 0;
     for k in 0..trials {
-        let mut env = DoorEnv::new(
-            config.env.clone(),
-            config.setting,
-            EVAL_SEED_BASE + k as u64,
-        );
+        let seed = EVAL_SEED_BASE + k as u64;
+        let mut env = DoorEnv::new(config.env.clone(), config.setting, seed);
         let mut obs = env.observation();
-        perceive(&env, &mut obs, &mut stats)?;
-        loop {
+        if let Some(reader) = reader.as_mut() {
+            reader.start_episode(seed);
+            reader.observe(&env, &mut obs, 0)?;
+        }
+        for step in 1.. {
             let a = agent.act(&obs, true);
-            let step = env.step(&[a[0], a[1], a[2], a[3]]);
-            if step.success {
+            let next = env.step(&[a[0], a[1], a[2], a[3]]);
+            if next.success {
                 successes += 1;
                 break;
             }
-            if step.done {
+            if next.done {
                 break;
             }
-            obs = step.observation;
-            perceive(&env, &mut obs, &mut stats)?;
+            obs = next.observation;
+            if let Some(reader) = reader.as_mut() {
+                reader.observe(&env, &mut obs, step)?;
+            }
         }
-        bar.inc(1);
-        if stats.readings > 0 {
+        if let Some(reader) = reader.as_ref() {
+            stats.merge(&reader.stats);
             bar.set_message(format!(
                 "{successes} opened; hinge read to {:.1}°",
                 stats.hinge_error_deg
             ));
         }
+        bar.inc(1);
     }
     bar.finish_and_clear();
     Ok(EvalResult {
@@ -444,7 +578,7 @@ pub fn evaluate_with(
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Table2Row {
     pub setting: Setting,
-    /// A `with-arti` policy evaluated on the decomposer's angles (`with-predicted-arti`).
+    /// A `with-arti` policy, trained on the simulator's angles, evaluated on the decomposer's.
     #[serde(default)]
     pub predicted: bool,
     pub seed: u64,
@@ -459,9 +593,9 @@ pub struct Table2Row {
 impl Table2Row {
     pub fn name(&self) -> &'static str {
         if self.predicted {
-            "with-predicted-arti"
+            "with-arti, read at evaluation"
         } else {
-            setting_name(self.setting)
+            self.setting.name()
         }
     }
 }
@@ -480,12 +614,19 @@ pub fn experiment(
 ) -> crate::Result<Vec<Table2Row>> {
     // Train (or resume) each run, one after another: every run already uses the cores it was given.
     let mut runs = Vec::new();
-    for setting in [Setting::WithoutArti, Setting::WithArti] {
+    let mut settings = vec![Setting::WithoutArti, Setting::WithArti];
+    if decomposer.is_some() {
+        settings.push(Setting::WithPredictedArti);
+    }
+    for setting in settings {
         for &seed in seeds {
-            let dir: PathBuf = out.join(format!("{}-seed{seed}", setting_name(setting)));
+            let dir: PathBuf = out.join(format!("{}-seed{seed}", setting.name()));
             let mut config = base.clone();
             config.setting = setting;
             config.seed = seed;
+            if setting.predicted() {
+                config.decomposer = decomposer.map(Path::to_path_buf);
+            }
             let progress = train(&dir, &config, device, quiet)?;
             runs.push((dir, config, progress));
         }
@@ -504,12 +645,11 @@ pub fn experiment(
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let evals = crate::parallel::try_map(&jobs, |&(i, predicted)| {
-        let (dir, config, _) = &runs[i];
+        let (dir, _, _) = &runs[i];
         let eval = match decomposer.filter(|_| predicted) {
             Some(run) => {
-                let model = Decomposer::load(run, device)?;
-                let mut estimator = ArtiEstimator::new(&config.env, model, run, config.seed)?;
-                evaluate_with(dir, trials, device, true, Some(&mut estimator))
+                let reader = reader_for_run(dir, run, base.perception, device)?;
+                evaluate_with(dir, trials, device, true, Some(reader))
             }
             None => evaluate_with(dir, trials, device, true, None),
         };
@@ -534,7 +674,7 @@ pub fn experiment(
             }
         })
         .collect::<Vec<_>>();
-    rows.sort_by_key(|r| (r.setting == Setting::WithArti, r.predicted, r.seed));
+    rows.sort_by_key(|r| (r.setting as u8, r.predicted, r.seed));
     let curves: Vec<Curve> = runs
         .iter()
         .map(|(_, config, progress)| run_curve(config, progress))
@@ -569,13 +709,6 @@ pub fn plot_runs(out: &Path) -> crate::Result<usize> {
     Ok(curves.len())
 }
 
-pub fn setting_name(setting: Setting) -> &'static str {
-    match setting {
-        Setting::WithoutArti => "without-arti",
-        Setting::WithArti => "with-arti",
-    }
-}
-
 /// Table 2 as Markdown: per run, then the mean over seeds per setting beside the paper's.
 pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
     let mut out = format!(
@@ -597,6 +730,7 @@ pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
         ("without-arti", "0%"),
         ("with-arti", "49.4%"),
         ("with-predicted-arti", "— (left to future work)"),
+        ("with-arti, read at evaluation", "—"),
     ] {
         let runs: Vec<&Table2Row> = rows.iter().filter(|r| r.name() == name).collect();
         if runs.is_empty() {
@@ -613,12 +747,13 @@ pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
     if !read.is_empty() {
         out.push_str(
             "\nThe decomposer's readings in with-predicted-arti, over every control step of the evaluation:\n\n\
-             | seed | readings | handle error | hinge error | tree accuracy | time per reading |\n|---|---|---|---|---|---|\n",
+             | setting | seed | readings | handle error | hinge error | tree accuracy | time per reading |\n|---|---|---|---|---|---|---|\n",
         );
         for r in read {
             let p = r.perception.unwrap_or_default();
             out.push_str(&format!(
-                "| {} | {} | {:.1}° | {:.1}° | {:.3} | {:.1} ms |\n",
+                "| {} | {} | {} | {:.1}° | {:.1}° | {:.3} | {:.1} ms |\n",
+                r.name(),
                 r.seed,
                 p.readings,
                 p.handle_error_deg,
@@ -631,15 +766,20 @@ pub fn table2_markdown(rows: &[Table2Row], trials: usize) -> String {
     out
 }
 
-/// The estimator that reads the door of the run in `run` with the trained decomposer in `decomposer_dir`.
-pub fn estimator_for_run(
+/// The reader of the door of the run in `run` with the trained decomposer in `decomposer_dir`, taking readings
+/// as `perception` says, else as the run's config does (every step, one posed capture, unless it says otherwise).
+pub fn reader_for_run(
     run: &Path,
     decomposer_dir: &Path,
+    perception: Option<PerceptionConfig>,
     device: &Device,
-) -> crate::Result<ArtiEstimator> {
+) -> crate::Result<Reader> {
     let config = RlConfig::of_run(run)?;
     let model = Decomposer::load(decomposer_dir, device)?;
-    ArtiEstimator::new(&config.env, model, decomposer_dir, config.seed)
+    let perception = perception.or(config.perception).unwrap_or_default();
+    let estimator =
+        ArtiEstimator::new(&config.env, model, decomposer_dir, config.seed, &perception)?;
+    Ok(Reader::new(estimator, &perception))
 }
 
 /// Table 2 of `rows` with the budget it used (at least `base`'s episodes per run, `minutes` of wall time),
@@ -682,6 +822,7 @@ mod tests {
                     reward,
                     success: false,
                     seconds: reward * 7.0,
+                    diagnostics: None,
                 })
                 .collect(),
             env_steps: 3,

@@ -5,7 +5,7 @@ use burn::module::{ModuleMapper, ModuleVisitor, Param};
 use burn::nn::{Linear, LinearConfig};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use burn::tensor::activation::{relu, softplus, tanh};
+use burn::tensor::activation::{relu, sigmoid, softplus, tanh};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
@@ -41,11 +41,26 @@ pub struct SacConfig {
     pub warmup_steps: usize,
     #[config(default = 1)]
     pub updates_per_step: usize,
+    /// Squash the actor's log σ smoothly into [−5, 2] (CleanRL's form). `null` (runs written before it) clamps
+    /// it into [−20, 2], as rlkit does: past either end the clamp's gradient is zero, so a state whose σ the
+    /// policy drove below e⁻²⁰ keeps log π near +80 for good, and α grows without bound trying to raise an
+    /// entropy that no gradient can reach.
+    #[config(default = "Some(true)")]
+    pub smooth_log_std: Option<bool>,
+    /// The largest temperature α may reach. An α near 1 outweighs rewards of at most 1 a step: the policy then
+    /// only maximises entropy, and a run that got there never recovered. `null` (runs written before it) is
+    /// unbounded.
+    #[config(default = "Some(0.2)")]
+    pub max_alpha: Option<f64>,
 }
 
-/// log σ is kept in this range, as in the reference implementations.
+/// log σ's range under the hard clamp, as in rlkit and Spinning Up.
 const LOG_STD_MIN: f64 = -20.0;
 const LOG_STD_MAX: f64 = 2.0;
+/// log σ's range under the smooth bound.
+const SMOOTH_LOG_STD_MIN: f64 = -5.0;
+/// The smallest temperature: log α is kept at or above its logarithm, so that α can always grow again.
+const MIN_ALPHA: f64 = 1e-6;
 
 #[derive(Module, Debug)]
 pub struct Mlp {
@@ -102,29 +117,67 @@ impl Critic {
     }
 }
 
+/// The network's log σ output brought into its range: smoothly by a sigmoid (`smooth`), whose gradient is never
+/// zero, or by the clamp, whose gradient is zero past either end.
+pub fn bound_log_std(raw: Tensor<2>, smooth: bool) -> Tensor<2> {
+    if smooth {
+        sigmoid(raw) * (LOG_STD_MAX - SMOOTH_LOG_STD_MIN) + SMOOTH_LOG_STD_MIN
+    } else {
+        raw.clamp(LOG_STD_MIN, LOG_STD_MAX)
+    }
+}
+
 /// The policy: a Gaussian over pre-squash actions, squashed by tanh into [−1, 1].
 #[derive(Module, Debug)]
 pub struct Actor {
     net: Mlp,
     action_dim: usize,
+    /// log σ = min + (max − min)·sigmoid(raw) rather than a clamp of raw.
+    smooth_log_std: bool,
 }
 
 impl Actor {
-    pub fn new(obs_dim: usize, action_dim: usize, hidden: usize, device: &Device) -> Self {
+    pub fn new(
+        obs_dim: usize,
+        action_dim: usize,
+        hidden: usize,
+        smooth_log_std: bool,
+        device: &Device,
+    ) -> Self {
         Self {
             net: Mlp::new(obs_dim, hidden, 2 * action_dim, device),
             action_dim,
+            smooth_log_std,
         }
     }
 
     /// Mean and log σ, each [batch, action_dim].
     pub fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let (mean, raw) = self.forward_raw(obs);
+        (mean, bound_log_std(raw, self.smooth_log_std))
+    }
+
+    /// Mean and the network's log σ before it is bounded.
+    fn forward_raw(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
         let out = self.net.forward(obs);
         let mean = out.clone().narrow(1, 0, self.action_dim);
-        let log_std = out
-            .narrow(1, self.action_dim, self.action_dim)
-            .clamp(LOG_STD_MIN, LOG_STD_MAX);
-        (mean, log_std)
+        (mean, out.narrow(1, self.action_dim, self.action_dim))
+    }
+
+    /// The share of log σ values at `obs` where the bound leaves no gradient: past the hard clamp's ends, or
+    /// within 0.01 of the smooth bound's (where sigmoid's slope is below 1 % of its largest).
+    pub fn log_std_pinned(&self, obs: Tensor<2>) -> f64 {
+        let log_std = self.forward(obs).1;
+        let n = log_std.shape().num_elements().max(1);
+        let (low, high) = if self.smooth_log_std {
+            let span = LOG_STD_MAX - SMOOTH_LOG_STD_MIN;
+            (SMOOTH_LOG_STD_MIN + 0.01 * span, LOG_STD_MAX - 0.01 * span)
+        } else {
+            (LOG_STD_MIN, LOG_STD_MAX)
+        };
+        let pinned = log_std.clone().lower_equal_elem(low).int().sum()
+            + log_std.greater_equal_elem(high).int().sum();
+        pinned.into_scalar::<i64>() as f64 / n as f64
     }
 
     /// A reparameterised sample a = tanh(μ + σ·ε) with `noise` ε ~ N(0, 1), and log π(a|s) [batch].
@@ -168,6 +221,16 @@ impl Temperature {
     pub fn log_alpha(&self) -> Tensor<1> {
         self.log_alpha.val()
     }
+
+    /// The same temperature with α clamped into [`min`, `max`]. The parameter keeps its id, so the optimiser's
+    /// state stays attached to it.
+    pub fn bounded(self, min: f64, max: f64) -> Self {
+        Self {
+            log_alpha: self
+                .log_alpha
+                .map(|t| t.clamp(min.ln(), max.ln()).detach().require_grad()),
+        }
+    }
 }
 
 /// What one update measured.
@@ -178,6 +241,9 @@ pub struct UpdateStats {
     pub alpha: f64,
     /// −mean log π over the batch.
     pub entropy: f64,
+    /// The share of the batch's log σ values at an end of their bound, where the entropy term's gradient
+    /// cannot reach σ ([`Actor::log_std_pinned`]).
+    pub log_std_pinned: f64,
 }
 
 /// The agent: networks, targets, temperature and their optimisers.
@@ -242,13 +308,19 @@ impl Sac {
         // The initial weights come from the backend's generator: seeded here, a run repeats per seed.
         device.seed(seed);
         let train = device.clone().autodiff();
-        let actor = Actor::new(obs_dim, action_dim, config.hidden, &train);
+        let smooth = config.smooth_log_std == Some(true);
+        let actor = Actor::new(obs_dim, action_dim, config.hidden, smooth, &train);
         let critic = Critic::new(obs_dim, action_dim, config.hidden, &train);
         let target = critic.valid();
         let optimizer = AdamConfig::new();
         Self {
             target_entropy: config.target_entropy.unwrap_or(-(action_dim as f64)),
-            temperature: Temperature::new(config.initial_alpha, &train),
+            temperature: Temperature::new(
+                config
+                    .initial_alpha
+                    .min(config.max_alpha.unwrap_or(f64::INFINITY)),
+                &train,
+            ),
             actor,
             critic,
             target,
@@ -351,6 +423,10 @@ impl Sac {
                 .to_device(&device)
                 .detach()
         };
+        let log_std_pinned =
+            self.actor
+                .valid()
+                .log_std_pinned(tensor(&batch.obs, self.obs_dim, &plain));
         let (q1, q2) = self.critic.forward(obs.clone(), action);
         let critic_loss =
             (q1 - target_q.clone()).powi_scalar(2).mean() + (q2 - target_q).powi_scalar(2).mean();
@@ -381,6 +457,9 @@ impl Sac {
         self.temperature =
             self.alpha_optim
                 .step(self.config.learning_rate, self.temperature.clone(), grads);
+        if let Some(max) = self.config.max_alpha {
+            self.temperature = self.temperature.clone().bounded(MIN_ALPHA, max);
+        }
 
         let mut collect = Collect(Vec::new());
         self.critic.valid().visit(&mut collect);
@@ -395,6 +474,7 @@ impl Sac {
             actor_loss: actor_value,
             alpha: self.alpha(),
             entropy,
+            log_std_pinned,
         }
     }
 
@@ -419,6 +499,20 @@ impl Sac {
             std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
         }
         Ok(())
+    }
+
+    /// An agent of these sizes that acts as the saved one does: only its policy is read (`actor.bpk`), which is
+    /// all a shipped run keeps. A file from other sizes is an error that names it.
+    pub fn load_policy(
+        config: SacConfig,
+        obs_dim: usize,
+        action_dim: usize,
+        device: &Device,
+        dir: &Path,
+    ) -> crate::Result<Self> {
+        let mut sac = Self::new(config, obs_dim, action_dim, device, 0);
+        sac.actor = load_module_checked(sac.actor, &dir.join("actor.bpk"), "SAC actor")?;
+        Ok(sac)
     }
 
     /// An agent of these sizes with the state [`save`](Self::save) wrote; a file from other sizes is an error
