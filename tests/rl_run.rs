@@ -70,6 +70,22 @@ fn a_run_resumes_where_it_stopped_and_refuses_another_config() {
     let result = evaluate(&run, 2, &device, true).unwrap();
     assert_eq!(result.trials, 2);
     assert!(result.successes <= 2);
+    // Kept as a shipped run is (the config, the progress and the policy), it is left alone when asked for no
+    // more than it has, evaluates, and refuses to train further, saying why.
+    let shipped = dir.path().join("shipped");
+    std::fs::create_dir_all(shipped.join("agent-3")).unwrap();
+    for file in ["config.json", "progress.json", "agent-3/actor.bpk"] {
+        std::fs::copy(run.join(file), shipped.join(file)).unwrap();
+    }
+    assert_eq!(train(&shipped, &tiny(3), &device, true).unwrap(), resumed);
+    assert_eq!(evaluate(&shipped, 1, &device, true).unwrap().trials, 1);
+    let err = train(&shipped, &tiny(4), &device, true)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("agent-3") && err.contains("only the policy"),
+        "{err}"
+    );
     // A broken buffer file is an error that names it, not a panic.
     std::fs::write(run.join("buffer-3.bin"), b"short").unwrap();
     let err = train(&run, &tiny(4), &device, true)
@@ -157,6 +173,9 @@ fn a_predicted_arti_run_reads_the_door_in_training_and_resumes_exactly() {
     for e in &reference.episodes {
         let p = e.diagnostics.and_then(|d| d.perception).unwrap();
         assert_eq!(p.readings, 8, "{p:?}");
+        // The policy saw an angle at all 16 observations, the held reading at every other one.
+        assert_eq!(p.steps, 16, "{p:?}");
+        assert!(p.seen_hinge_error_deg >= 0.0 && p.seen_handle_error_deg.is_finite());
         assert!(p.tree_accuracy > 0.5 && p.hinge_error_deg < 10.0, "{p:?}");
     }
     // Another reading cadence is another config.
@@ -281,6 +300,7 @@ fn the_curve_and_table2_carry_their_figures() {
                 hinge_error_deg: 1.25,
                 tree_accuracy: 0.99,
                 ms_per_reading: 9.0,
+                ..PerceptionStats::default()
             }),
         },
         Table2Row {

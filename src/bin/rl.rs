@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
-use artigraph::rl::door_cloud::{PerceptionConfig, write_door_dataset};
+use artigraph::rl::door_cloud::{PerceptionConfig, compare_readings, write_door_dataset};
 use artigraph::rl::door_env::Setting;
 use artigraph::rl::run::{
     Reader, RlConfig, evaluate_with, experiment, plot_runs, reader_for_run, train, write_table2,
@@ -42,7 +42,7 @@ enum Command {
         setting: Setting,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        #[arg(long, default_value_t = 750)]
+        #[arg(long, default_value_t = 200)]
         episodes: usize,
         #[arg(long)]
         out: PathBuf,
@@ -73,7 +73,7 @@ enum Command {
     },
     /// Both settings over --seeds, then Table 2 (to stdout and OUT/table2.md, rows in OUT/table2.json).
     Experiment {
-        #[arg(long, default_value_t = 750)]
+        #[arg(long, default_value_t = 200)]
         episodes: usize,
         #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
         seeds: Vec<u64>,
@@ -101,6 +101,17 @@ enum Command {
         spread: f64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+    },
+    /// The decomposer's readings of random door states, sampled afresh at every reading and posed from one
+    /// capture: errors and time per reading.
+    Readings {
+        #[arg(long, default_value = "checkpoints/rl/decomposer")]
+        decomposer: PathBuf,
+        #[arg(long, default_value_t = 150)]
+        states: usize,
+        /// Posed captures to compare, each drawn from its own seed.
+        #[arg(long, default_value_t = 5)]
+        captures: u64,
     },
     /// Plots the reward curves of every run under --out into OUT/curves.png.
     Plot {
@@ -164,6 +175,28 @@ fn main() -> Result<()> {
                     instances - written,
                     out.display()
                 );
+            }
+            Command::Readings {
+                decomposer,
+                states,
+                captures,
+            } => {
+                let env = RlConfig::new().env;
+                let rows = compare_readings(&env, &decomposer, &device, states, captures, 9)?;
+                println!(
+                    "{states} random door states read by {}:\n",
+                    decomposer.display()
+                );
+                println!(
+                    "| reading | handle error | hinge error | tree accuracy | time per reading |"
+                );
+                println!("|---|---|---|---|---|");
+                for (label, p) in rows {
+                    println!(
+                        "| {label} | {:.1}° | {:.1}° | {:.3} | {:.2} ms |",
+                        p.handle_error_deg, p.hinge_error_deg, p.tree_accuracy, p.ms_per_reading
+                    );
+                }
             }
             Command::Plot { out } => {
                 let runs = plot_runs(&out)?;
@@ -244,6 +277,10 @@ fn eval_command(
         println!(
             "decomposer readings: {}; handle error {:.1}°, hinge error {:.1}°, tree accuracy {:.3}, {:.1} ms per reading",
             p.readings, p.handle_error_deg, p.hinge_error_deg, p.tree_accuracy, p.ms_per_reading
+        );
+        println!(
+            "what the policy saw over {} steps: handle error {:.1}°, hinge error {:.1}°",
+            p.steps, p.seen_handle_error_deg, p.seen_hinge_error_deg
         );
     }
     Ok(())

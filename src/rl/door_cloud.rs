@@ -158,6 +158,14 @@ pub struct PerceptionStats {
     pub tree_accuracy: f64,
     /// Mean time per reading (capture and decomposition), milliseconds.
     pub ms_per_reading: f64,
+    /// Control steps the policy saw an angle at, and the mean absolute errors of what it saw there, degrees:
+    /// between readings it sees the last one, so these grow when readings are sparser.
+    #[serde(default)]
+    pub steps: usize,
+    #[serde(default)]
+    pub seen_handle_error_deg: f64,
+    #[serde(default)]
+    pub seen_hinge_error_deg: f64,
 }
 
 impl PerceptionStats {
@@ -181,8 +189,31 @@ impl PerceptionStats {
         self.readings += 1;
     }
 
+    /// Folds in one control step at which the policy saw `seen` (handle, hinge) with the door at `truth`.
+    pub fn add_seen(&mut self, seen: [f64; 2], truth: [f64; 2]) {
+        let n = self.steps as f64;
+        let mean = |old: f64, new: f64| (old * n + new) / (n + 1.0);
+        self.seen_handle_error_deg = mean(
+            self.seen_handle_error_deg,
+            (seen[0] - truth[0]).abs().to_degrees(),
+        );
+        self.seen_hinge_error_deg = mean(
+            self.seen_hinge_error_deg,
+            (seen[1] - truth[1]).abs().to_degrees(),
+        );
+        self.steps += 1;
+    }
+
     /// Folds another set of totals in, as if its readings had been added one by one.
     pub fn merge(&mut self, other: &PerceptionStats) {
+        let (c, d) = (self.steps as f64, other.steps as f64);
+        if c + d > 0.0 {
+            let mean = |x: f64, y: f64| (x * c + y * d) / (c + d);
+            self.seen_handle_error_deg =
+                mean(self.seen_handle_error_deg, other.seen_handle_error_deg);
+            self.seen_hinge_error_deg = mean(self.seen_hinge_error_deg, other.seen_hinge_error_deg);
+            self.steps += other.steps;
+        }
         let (a, b) = (self.readings as f64, other.readings as f64);
         if a + b == 0.0 {
             return;
@@ -357,4 +388,49 @@ fn scratch_dir() -> PathBuf {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos());
     std::env::temp_dir().join(format!("artigraph-door-{}-{nanos}", std::process::id()))
+}
+
+/// Reads `states` random door states (drawn from `seed`) with the decomposer in `decomposer_dir`: sampling the
+/// surface afresh at every reading, then posing one capture, for each of `captures` captures (each estimator's
+/// seed draws its own). Returns each way's label and totals, for `rl readings`.
+pub fn compare_readings(
+    config: &DoorConfig,
+    decomposer_dir: &Path,
+    device: &burn::prelude::Device,
+    states: usize,
+    captures: u64,
+    seed: u64,
+) -> Result<Vec<(String, PerceptionStats)>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let states: Vec<(f64, f64)> = (0..states)
+        .map(|_| {
+            (
+                rng.random_range(0.0..=config.handle_limit),
+                rng.random_range(0.0..=config.hinge_limit),
+            )
+        })
+        .collect();
+    let ways = std::iter::once((true, 0)).chain((0..captures).map(|k| (false, k)));
+    let mut rows = Vec::new();
+    for (resample, capture) in ways {
+        let perception = PerceptionConfig {
+            read_every: 1,
+            resample,
+        };
+        let decomposer = Decomposer::load(decomposer_dir, device)?;
+        let mut estimator =
+            ArtiEstimator::new(config, decomposer, decomposer_dir, capture, &perception)?;
+        let mut stats = PerceptionStats::default();
+        for &(handle, hinge) in &states {
+            let estimate = estimator.estimate(handle, hinge)?;
+            stats.add(&estimate, handle, hinge);
+        }
+        let label = if resample {
+            "resampled at every reading".to_string()
+        } else {
+            format!("one posed capture (seed {capture})")
+        };
+        rows.push((label, stats));
+    }
+    Ok(rows)
 }

@@ -28,7 +28,7 @@ pub struct RlConfig {
     pub setting: Setting,
     #[config(default = 0)]
     pub seed: u64,
-    #[config(default = 750)]
+    #[config(default = 200)]
     pub episodes: usize,
     #[config(default = "SacConfig::new()")]
     pub sac: SacConfig,
@@ -117,6 +117,10 @@ impl Reader {
             self.held = [estimate.handle as f32, estimate.hinge as f32];
         }
         obs[PROPRIO_DIM..PROPRIO_DIM + 2].copy_from_slice(&self.held);
+        self.stats.add_seen(
+            self.held.map(f64::from),
+            [env.handle_angle(), env.hinge_angle()],
+        );
         Ok(())
     }
 }
@@ -280,6 +284,12 @@ pub fn train(
     device: &Device,
     quiet: bool,
 ) -> crate::Result<Progress> {
+    // A run trained that far is left as it is: a shipped one keeps only its policy, and nothing is to be done.
+    if let Some(progress) = saved_progress(dir, config)?
+        && progress.episodes.len() >= config.episodes
+    {
+        return Ok(progress);
+    }
     let (mut agent, mut buffer, mut progress) = open_run(dir, config, device)?;
     let mut reader = config
         .estimator(dir, device)?
@@ -330,24 +340,12 @@ pub fn train(
     Ok(progress)
 }
 
-/// The agent, replay buffer and progress of the run in `dir`: its last checkpoint when it has one (and was
-/// started with the same config), else fresh ones, with the config written.
-fn open_run(
-    dir: &Path,
-    config: &RlConfig,
-    device: &Device,
-) -> crate::Result<(Sac, ReplayBuffer, Progress)> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let config_path = dir.join("config.json");
-    let obs_dim = observation_dim(config.setting);
+/// The progress of the run in `dir`, `None` when it has none yet; a run started with another config is an error.
+fn saved_progress(dir: &Path, config: &RlConfig) -> crate::Result<Option<Progress>> {
     if !dir.join("progress.json").exists() {
-        write_json(&config_path, config)?;
-        return Ok((
-            Sac::new(config.sac.clone(), obs_dim, ACTION_DIM, device, config.seed),
-            ReplayBuffer::new(config.sac.buffer_capacity, obs_dim, ACTION_DIM),
-            Progress::default(),
-        ));
+        return Ok(None);
     }
+    let config_path = dir.join("config.json");
     let saved: RlConfig = read_json(&config_path)?;
     if saved.setting != config.setting
         || saved.seed != config.seed
@@ -360,7 +358,37 @@ fn open_run(
             problem: "this run was started with another config; use a new --out folder".into(),
         });
     }
-    let progress: Progress = read_json(&dir.join("progress.json"))?;
+    read_json(&dir.join("progress.json")).map(Some)
+}
+
+/// The agent, replay buffer and progress of the run in `dir`: its last checkpoint when it has one (and was
+/// started with the same config), else fresh ones, with the config written.
+fn open_run(
+    dir: &Path,
+    config: &RlConfig,
+    device: &Device,
+) -> crate::Result<(Sac, ReplayBuffer, Progress)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let config_path = dir.join("config.json");
+    let obs_dim = observation_dim(config.setting);
+    let Some(progress) = saved_progress(dir, config)? else {
+        write_json(&config_path, config)?;
+        return Ok((
+            Sac::new(config.sac.clone(), obs_dim, ACTION_DIM, device, config.seed),
+            ReplayBuffer::new(config.sac.buffer_capacity, obs_dim, ACTION_DIM),
+            Progress::default(),
+        ));
+    };
+    let agent_dir = progress.agent_dir(dir);
+    if agent_dir.join("actor.bpk").exists() && !agent_dir.join("critic.bpk").exists() {
+        return Err(Error::Invalid {
+            path: agent_dir,
+            problem: "holds only the policy, as a shipped run does: it evaluates, but training it further \
+                      needs the critics, the optimisers' states and the replay buffer, which are not kept; \
+                      train a new run in another --out folder"
+                .into(),
+        });
+    }
     // The agent's generator is reseeded at every episode, so the seed given here is never drawn from.
     let agent = Sac::load(
         config.sac.clone(),
@@ -624,8 +652,12 @@ pub fn experiment(
             let mut config = base.clone();
             config.setting = setting;
             config.seed = seed;
+            // Only a run that reads the door records how it reads, as `rl train` writes it.
             if setting.predicted() {
                 config.decomposer = decomposer.map(Path::to_path_buf);
+                config.perception = Some(base.perception.unwrap_or_default());
+            } else {
+                config.perception = None;
             }
             let progress = train(&dir, &config, device, quiet)?;
             runs.push((dir, config, progress));
