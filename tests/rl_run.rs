@@ -94,19 +94,19 @@ fn a_run_resumes_where_it_stopped_and_refuses_another_config() {
     assert!(err.contains("buffer-3.bin"), "{err}");
 }
 
-/// The rewards and the final actor of a run, which must not depend on where it was stopped.
+/// The rewards and the final actor of a run in `setting`, which must not depend on where it was stopped.
 fn outcome(
     run: &std::path::Path,
     progress: &Progress,
+    setting: Setting,
     device: &burn::prelude::Device,
 ) -> (Vec<u64>, Vec<u32>) {
-    let config = tiny(0);
-    let agent = Sac::load(
+    let config = tiny(0).with_setting(setting);
+    let agent = Sac::load_policy(
         config.sac,
         observation_dim(config.setting),
         ACTION_DIM,
         device,
-        0,
         &progress.agent_dir(run),
     )
     .unwrap();
@@ -125,7 +125,7 @@ fn a_run_stopped_at_any_episode_resumes_to_the_same_agent() {
     let device = DeviceChoice::Flex.device();
     let whole = dir.path().join("whole");
     let reference = train(&whole, &tiny(4), &device, true).unwrap();
-    let reference = outcome(&whole, &reference, &device);
+    let reference = outcome(&whole, &reference, Setting::WithArti, &device);
 
     let stopped = dir.path().join("stopped");
     train(&stopped, &tiny(2), &device, true).unwrap();
@@ -134,7 +134,7 @@ fn a_run_stopped_at_any_episode_resumes_to_the_same_agent() {
     std::fs::create_dir_all(stopped.join("agent-3")).unwrap();
     std::fs::write(stopped.join("agent-3/actor.bpk"), b"torn").unwrap();
     let resumed = train(&stopped, &tiny(4), &device, true).unwrap();
-    assert!(outcome(&stopped, &resumed, &device) == reference);
+    assert!(outcome(&stopped, &resumed, Setting::WithArti, &device) == reference);
     // Only the last checkpoint's files are kept.
     assert!(stopped.join("agent-4").is_dir() && stopped.join("buffer-4.bin").is_file());
     assert!(!stopped.join("agent-3").exists() && !stopped.join("buffer-2.bin").exists());
@@ -165,9 +165,10 @@ fn a_predicted_arti_run_reads_the_door_in_training_and_resumes_exactly() {
     let stopped = dir.path().join("stopped");
     train(&stopped, &config(1, 2), &device, true).unwrap();
     let resumed = train(&stopped, &config(3, 2), &device, true).unwrap();
+    let setting = Setting::WithPredictedArti;
     assert_eq!(
-        predicted_outcome(&whole, &reference, &device),
-        predicted_outcome(&stopped, &resumed, &device)
+        outcome(&whole, &reference, setting, &device),
+        outcome(&stopped, &resumed, setting, &device)
     );
     // Every other step is read: 8 readings in an episode of 15 steps (the first observation's and 7 more).
     for e in &reference.episodes {
@@ -201,28 +202,6 @@ fn a_predicted_arti_run_reads_the_door_in_training_and_resumes_exactly() {
         err.contains("nowhere") && err.contains("rl_door.json"),
         "{err}"
     );
-}
-
-fn predicted_outcome(
-    run: &std::path::Path,
-    progress: &Progress,
-    device: &burn::prelude::Device,
-) -> (Vec<u64>, Vec<u32>) {
-    let config = tiny(0).with_setting(Setting::WithPredictedArti);
-    let agent = Sac::load_policy(
-        config.sac,
-        observation_dim(config.setting),
-        ACTION_DIM,
-        device,
-        &progress.agent_dir(run),
-    )
-    .unwrap();
-    let rewards = progress
-        .episodes
-        .iter()
-        .map(|e| e.reward.to_bits())
-        .collect();
-    (rewards, common::weight_bits(&agent.actor))
 }
 
 #[test]
