@@ -164,10 +164,10 @@ impl Actor {
         (mean, out.narrow(1, self.action_dim, self.action_dim))
     }
 
-    /// The share of log σ values at `obs` where the bound leaves no gradient: past the hard clamp's ends, or
-    /// within 0.01 of the smooth bound's (where sigmoid's slope is below 1 % of its largest).
-    pub fn log_std_pinned(&self, obs: Tensor<2>) -> f64 {
-        let log_std = self.forward(obs).1;
+    /// The share of `log_std` values (as [`forward`](Self::forward) bounds them) where the bound leaves no
+    /// gradient: past the hard clamp's ends, or within 0.01 of the smooth bound's (where sigmoid's slope is below
+    /// 1 % of its largest).
+    pub fn log_std_pinned(&self, log_std: Tensor<2>) -> f64 {
         let n = log_std.shape().num_elements().max(1);
         let (low, high) = if self.smooth_log_std {
             let span = LOG_STD_MAX - SMOOTH_LOG_STD_MIN;
@@ -182,11 +182,21 @@ impl Actor {
 
     /// A reparameterised sample a = tanh(μ + σ·ε) with `noise` ε ~ N(0, 1), and log π(a|s) [batch].
     pub fn sample(&self, obs: Tensor<2>, noise: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
+        let (action, log_prob, _) = self.sample_with_log_std(obs, noise);
+        (action, log_prob)
+    }
+
+    /// [`sample`](Self::sample), with the bounded log σ it drew from [batch, action_dim].
+    fn sample_with_log_std(
+        &self,
+        obs: Tensor<2>,
+        noise: Tensor<2>,
+    ) -> (Tensor<2>, Tensor<1>, Tensor<2>) {
         let (mean, log_std) = self.forward(obs);
         let [batch, dims] = mean.dims();
         let u = mean + log_std.clone().exp() * noise.clone();
         // log N(u; μ, σ) − log(1 − tanh²u), the second term written as 2(log 2 − u − softplus(−2u)) for stability.
-        let gaussian = (noise.powi_scalar(2) * -0.5 - log_std)
+        let gaussian = (noise.powi_scalar(2) * -0.5 - log_std.clone())
             .sum_dim(1)
             .reshape([batch])
             .sub_scalar(0.5 * (2.0 * std::f64::consts::PI).ln() * dims as f64);
@@ -194,7 +204,7 @@ impl Actor {
             - softplus(u.clone() * -2.0, 1.0))
             * 2.0;
         let log_prob = gaussian - squash.sum_dim(1).reshape([batch]);
-        (tanh(u), log_prob)
+        (tanh(u), log_prob, log_std)
     }
 
     /// The deterministic action tanh(μ), for evaluation.
@@ -423,10 +433,6 @@ impl Sac {
                 .to_device(&device)
                 .detach()
         };
-        let log_std_pinned =
-            self.actor
-                .valid()
-                .log_std_pinned(tensor(&batch.obs, self.obs_dim, &plain));
         let (q1, q2) = self.critic.forward(obs.clone(), action);
         let critic_loss =
             (q1 - target_q.clone()).powi_scalar(2).mean() + (q2 - target_q).powi_scalar(2).mean();
@@ -438,7 +444,9 @@ impl Sac {
 
         // The policy: minimise α log π − min Q at its own reparameterised actions.
         let noise = self.noise(n, &device);
-        let (new_action, log_prob) = self.actor.sample(obs.clone(), noise);
+        // The same forward's log σ measures how much of it sits at its bound: no second pass for it.
+        let (new_action, log_prob, log_std) = self.actor.sample_with_log_std(obs.clone(), noise);
+        let log_std_pinned = self.actor.log_std_pinned(log_std.detach());
         let (q1, q2) = self.critic.forward(obs, new_action);
         let actor_loss = (log_prob.clone() * alpha - q1.min_pair(q2)).mean();
         let actor_value = actor_loss.clone().into_scalar::<f64>();
