@@ -106,7 +106,10 @@ fn edmonds(n: usize, root: usize, edges: &[(usize, usize, f64)]) -> Option<Vec<u
             next - 1
         };
     }
-    let mut contracted = Vec::new();
+    // Of the edges between two components only the best can be chosen, so only it is kept: after the first
+    // contraction the graph is far smaller than the candidate pairs, and each further level is cheap.
+    let mut slot = vec![usize::MAX; next * next];
+    let mut contracted: Vec<(usize, usize, f64)> = Vec::new();
     let mut origin = Vec::new();
     for (e, &(u, v, w)) in edges.iter().enumerate() {
         let (cu, cv) = (component[u], component[v]);
@@ -119,8 +122,15 @@ fn edmonds(n: usize, root: usize, edges: &[(usize, usize, f64)]) -> Option<Vec<u
         } else {
             w
         };
-        contracted.push((cu, cv, w));
-        origin.push(e);
+        let k = &mut slot[cu * next + cv];
+        if *k == usize::MAX {
+            *k = contracted.len();
+            contracted.push((cu, cv, w));
+            origin.push(e);
+        } else if w > contracted[*k].2 {
+            contracted[*k].2 = w;
+            origin[*k] = e;
+        }
     }
     let chosen = edmonds(next, component[root], &contracted)?;
     // Expand: the chosen edges, plus every cycle edge except the one into the node where the cycle was entered.
@@ -289,8 +299,9 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (state >> 33) as f32 / (1u64 << 31) as f32
         };
-        for n in 2..=5 {
-            for _ in 0..40 {
+        // Up to 7 nodes, where contracted cycles leave parallel edges between components at more than one level.
+        for n in 2..=7 {
+            for _ in 0..if n <= 5 { 40 } else { 10 } {
                 let s: Vec<f32> = (0..n * n).map(|_| next()).collect();
                 let parents = max_spanning_arborescence(n, &s);
                 assert_eq!(parents.iter().filter(|p| p.is_none()).count(), 1);
