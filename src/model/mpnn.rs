@@ -156,7 +156,7 @@ impl Mpnn {
         let joint_axis = self
             .axis_head
             .as_ref()
-            .map(|head| head.forward(x.clone(), edge_index, e.clone(), pairs, geometry));
+            .map(|head| head.forward(x.clone(), &edges, e.clone(), pairs, geometry));
         MpnnOutput {
             lang: linear_rows(&self.lang_head, x),
             chi: e,
