@@ -4,12 +4,14 @@
 
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::sigmoid;
+use burn::tensor::activation::{relu, sigmoid};
 
 use std::sync::Arc;
 
-use super::norm::{batch_norm_relu_rows, batch_norm_rows};
-use crate::ops::linear::linear_rows;
+use super::norm::{
+    batch_norm_relu_rows, batch_norm_rows, fold_batch_norm, uses_running_statistics,
+};
+use crate::ops::linear::{affine_rows, linear_rows};
 use crate::ops::message::EdgeList;
 use crate::ops::pair_linear::pair_linear;
 
@@ -82,6 +84,12 @@ impl EdgeUpdate {
         edge_attr: Tensor<2>,
         pairs: Option<Tensor<2>>,
     ) -> Tensor<2> {
+        // Folding makes one pass over each weight where BatchNorm makes four over the rows: it pays from a few
+        // hundred pairs on, and a small object keeps the plain layers.
+        let folding_pays = 4 * edges.sources.len() >= self.layers[0].weight.dims()[0];
+        if folding_pays && uses_running_statistics(&self.norms[0], &x.device()) {
+            return self.forward_folded(x, edges, edge_attr, pairs);
+        }
         let mut h = self.first_layer(x, edges, edge_attr, pairs);
         let last = self.layers.len() - 1;
         for (k, (layer, norm)) in self.layers.iter().zip(&self.norms).enumerate() {
@@ -94,9 +102,49 @@ impl EdgeUpdate {
                 batch_norm_rows(norm, h)
             };
         }
+        Self::activate_output(h)
+    }
+
+    /// [`forward_on_edges`](Self::forward_on_edges) at inference: each BatchNorm folded into the Linear before it
+    /// ([`fold_batch_norm`]), the same maths up to float rounding.
+    fn forward_folded(
+        &self,
+        x: Tensor<2>,
+        edges: &Arc<EdgeList>,
+        edge_attr: Tensor<2>,
+        pairs: Option<Tensor<2>>,
+    ) -> Tensor<2> {
+        let fold = |k: usize| {
+            let layer = &self.layers[k];
+            fold_batch_norm(
+                layer.weight.val(),
+                layer.bias.as_ref().map(|b| b.val()),
+                &self.norms[k],
+            )
+        };
+        let (weight, bias) = fold(0);
+        let f = Self::pair_features(edge_attr, pairs);
+        let mut h = pair_linear(x, f, weight, bias, edges);
+        // ReLU follows every layer but the last.
+        for k in 1..self.layers.len() {
+            let (weight, bias) = fold(k);
+            h = affine_rows(relu(h), weight, Some(bias));
+        }
+        Self::activate_output(h)
+    }
+
+    /// Identity on the confidence and type logits, a sigmoid on the two states.
+    fn activate_output(h: Tensor<2>) -> Tensor<2> {
         let logits = h.clone().narrow(1, 0, STATE.start); // [E, 3]
         let states = sigmoid(h.narrow(1, STATE.start, STATE.len())); // [E, 2]
         Tensor::cat(vec![logits, states], 1)
+    }
+
+    /// [e_ij, g_ij], what the first layer multiplies per pair.
+    fn pair_features(edge_attr: Tensor<2>, pairs: Option<Tensor<2>>) -> Tensor<2> {
+        let mut f = vec![edge_attr];
+        f.extend(pairs);
+        Tensor::cat(f, 1)
     }
 }
 
@@ -113,9 +161,7 @@ impl EdgeUpdate {
         pairs: Option<Tensor<2>>,
     ) -> Tensor<2> {
         let layer = &self.layers[0];
-        let mut f = vec![edge_attr];
-        f.extend(pairs);
-        let f = Tensor::cat(f, 1);
+        let f = Self::pair_features(edge_attr, pairs);
         let bias = match &layer.bias {
             Some(bias) => bias.val(),
             None => Tensor::zeros([layer.weight.dims()[1]], &x.device()),
@@ -128,6 +174,54 @@ impl EdgeUpdate {
 mod tests {
     use super::*;
     use burn::tensor::Distribution;
+
+    /// At inference the folded network gives what Linear, BatchNorm on its running statistics and the activation
+    /// give layer by layer, on both backends.
+    #[test]
+    fn the_folded_inference_is_linear_then_batch_norm() {
+        for choice in [
+            crate::device::DeviceChoice::Ndarray,
+            crate::device::DeviceChoice::Flex,
+        ] {
+            let device = choice.device();
+            let mut net = EdgeUpdateConfig::new(6)
+                .with_hidden(8)
+                .with_pair_dim(3)
+                .init(&device);
+            let random = |shape: [usize; 2], mean: f64| {
+                Tensor::<2>::random(shape, Distribution::Normal(mean, 1.0), &device)
+            };
+            let vector = |n: usize, low: f64| {
+                Tensor::<1>::random([n], Distribution::Uniform(low, low + 2.0), &device)
+            };
+            for norm in &mut net.norms {
+                let n = norm.gamma.dims()[0];
+                norm.gamma = burn::module::Param::from_tensor(vector(n, -1.0));
+                norm.beta = burn::module::Param::from_tensor(vector(n, -1.0));
+                norm.running_mean = burn::module::RunningState::new(vector(n, -1.0));
+                norm.running_var = burn::module::RunningState::new(vector(n, 0.1));
+            }
+            let (x, e, g) = (
+                random([4, 6], 0.0),
+                random([5, 5], 0.0),
+                random([5, 3], 0.0),
+            );
+            let index = Tensor::<2, Int>::from_ints([[0, 1, 2, 3, 0], [1, 2, 3, 0, 2]], &device);
+            let edges = Arc::new(EdgeList::new(&index, 4));
+            let folded = net.forward_folded(x.clone(), &edges, e.clone(), Some(g.clone()));
+            let mut h = net.first_layer(x, &edges, e, Some(g));
+            for k in 0..3 {
+                if k > 0 {
+                    h = net.layers[k].forward(h);
+                }
+                h = net.norms[k].forward(h);
+                if k < 2 {
+                    h = relu(h);
+                }
+            }
+            crate::ops::assert_close(folded, EdgeUpdate::activate_output(h), 1e-5);
+        }
+    }
 
     /// Values and every gradient equal the one Linear over the concatenation, on both backends.
     #[test]

@@ -44,6 +44,33 @@ fn normalise(norm: &BatchNorm, x: Tensor<2>, relu: bool) -> Tensor<2> {
     output
 }
 
+/// Whether `norm` normalises with its running statistics on `device`, as [`batch_norm_rows`] then does: outside
+/// autodiff, or with the module set to inference.
+pub fn uses_running_statistics(norm: &BatchNorm, device: &Device) -> bool {
+    !(device.is_autodiff() && norm.training.is_enabled())
+}
+
+/// A Linear (`weight` [k, C], `bias` [C]) followed by `norm` with its running statistics, as one Linear:
+/// W·diag(s) and b·s + t, with s = γ/√(σ² + ε) and t = β − μ·s. At inference that removes BatchNorm's four
+/// passes over the rows, each a new [rows, C] tensor: on the candidate pairs of a 128-part object, 16,256 rows.
+pub fn fold_batch_norm(
+    weight: Tensor<2>,
+    bias: Option<Tensor<1>>,
+    norm: &BatchNorm,
+) -> (Tensor<2>, Tensor<1>) {
+    let device = weight.device();
+    let mean = norm.running_mean.value().to_device(&device);
+    let variance = norm.running_var.value().to_device(&device);
+    let scale = norm.gamma.val() / (variance + norm.epsilon).sqrt();
+    let shift = norm.beta.val() - mean * scale.clone();
+    let channels = scale.dims()[0];
+    let bias = match bias {
+        Some(bias) => bias * scale.clone() + shift,
+        None => shift,
+    };
+    (weight * scale.reshape([1, channels]), bias)
+}
+
 /// LeakyReLU(`norm`(`x`)) with `slope`, one op ([`crate::ops::group_norm`]) where `norm` is affine, as every
 /// GroupNorm here is.
 pub fn group_norm_leaky_rows(norm: &GroupNorm, x: Tensor<3>, slope: f64) -> Tensor<3> {
