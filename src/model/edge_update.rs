@@ -188,8 +188,8 @@ mod tests {
                 .with_hidden(8)
                 .with_pair_dim(3)
                 .init(&device);
-            let random = |shape: [usize; 2], mean: f64| {
-                Tensor::<2>::random(shape, Distribution::Normal(mean, 1.0), &device)
+            let random = |shape: [usize; 2]| {
+                Tensor::<2>::random(shape, Distribution::Normal(0.0, 1.0), &device)
             };
             let vector = |n: usize, low: f64| {
                 Tensor::<1>::random([n], Distribution::Uniform(low, low + 2.0), &device)
@@ -201,11 +201,7 @@ mod tests {
                 norm.running_mean = burn::module::RunningState::new(vector(n, -1.0));
                 norm.running_var = burn::module::RunningState::new(vector(n, 0.1));
             }
-            let (x, e, g) = (
-                random([4, 6], 0.0),
-                random([5, 5], 0.0),
-                random([5, 3], 0.0),
-            );
+            let (x, e, g) = (random([4, 6]), random([5, 5]), random([5, 3]));
             let index = Tensor::<2, Int>::from_ints([[0, 1, 2, 3, 0], [1, 2, 3, 0, 2]], &device);
             let edges = Arc::new(EdgeList::new(&index, 4));
             let folded = net.forward_folded(x.clone(), &edges, e.clone(), Some(g.clone()));
