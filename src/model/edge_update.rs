@@ -11,7 +11,7 @@ use std::sync::Arc;
 use super::norm::{
     batch_norm_relu_rows, batch_norm_rows, fold_batch_norm, uses_running_statistics,
 };
-use crate::ops::linear::{affine_rows, linear_rows};
+use crate::ops::linear::{affine_rows, bias_or_zeros, linear_rows};
 use crate::ops::message::EdgeList;
 use crate::ops::pair_linear::pair_linear;
 
@@ -162,10 +162,7 @@ impl EdgeUpdate {
     ) -> Tensor<2> {
         let layer = &self.layers[0];
         let f = Self::pair_features(edge_attr, pairs);
-        let bias = match &layer.bias {
-            Some(bias) => bias.val(),
-            None => Tensor::zeros([layer.weight.dims()[1]], &x.device()),
-        };
+        let bias = bias_or_zeros(layer);
         pair_linear(x, f, layer.weight.val(), bias, edges)
     }
 }

@@ -11,7 +11,7 @@ use burn::tensor::activation::relu;
 use std::sync::Arc;
 
 use super::edge_update::JOINT_VECTOR_DIM;
-use crate::ops::linear::linear_rows;
+use crate::ops::linear::{bias_or_zeros, linear_rows};
 use crate::ops::message::EdgeList;
 use crate::ops::pair_linear::pair_linear;
 
@@ -134,10 +134,7 @@ impl JointAxisHead {
             }
             None => (x, w),
         };
-        let bias = match &layer.bias {
-            Some(bias) => bias.val(),
-            None => Tensor::zeros([layer.weight.dims()[1]], &nodes.device()),
-        };
+        let bias = bias_or_zeros(layer);
         pair_linear(nodes, f, weight, bias, edges)
     }
 }

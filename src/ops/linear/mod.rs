@@ -33,6 +33,14 @@ pub fn linear_rows(layer: &Linear, x: Tensor<2>) -> Tensor<2> {
     affine_rows(x, layer.weight.val(), layer.bias.as_ref().map(|b| b.val()))
 }
 
+/// `layer`'s bias, or zeros ([d_output]) for a layer without one: what the fused ops that take a bias need.
+pub fn bias_or_zeros(layer: &Linear) -> Tensor<1> {
+    match &layer.bias {
+        Some(bias) => bias.val(),
+        None => Tensor::zeros([layer.weight.dims()[1]], &layer.weight.device()),
+    }
+}
+
 /// `x` ([m, k]) · `weight` ([k, n]) + `bias` ([n]) as one op: a block of a Linear's weight, or a product with
 /// no bias, whose zero bias takes no gradient.
 pub fn affine_rows(x: Tensor<2>, weight: Tensor<2>, bias: Option<Tensor<1>>) -> Tensor<2> {
