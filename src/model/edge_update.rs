@@ -23,6 +23,14 @@ pub const TYPE: std::ops::Range<usize> = 1..3;
 pub const STATE: std::ops::Range<usize> = 3..5;
 pub const JOINT_VECTOR_DIM: usize = 5;
 
+/// [χ_ij, g_ij] (or [e_ij, g_ij]): the per-pair columns a factored first layer multiplies, beside the node
+/// products it gathers.
+pub(super) fn pair_features(joint: Tensor<2>, pairs: Option<Tensor<2>>) -> Tensor<2> {
+    let mut f = vec![joint];
+    f.extend(pairs);
+    Tensor::cat(f, 1)
+}
+
 #[derive(Config, Debug)]
 pub struct EdgeUpdateConfig {
     pub node_dim: usize,
@@ -123,7 +131,7 @@ impl EdgeUpdate {
             )
         };
         let (weight, bias) = fold(0);
-        let f = Self::pair_features(edge_attr, pairs);
+        let f = pair_features(edge_attr, pairs);
         let mut h = pair_linear(x, f, weight, bias, edges);
         // ReLU follows every layer but the last.
         for k in 1..self.layers.len() {
@@ -138,13 +146,6 @@ impl EdgeUpdate {
         let logits = h.clone().narrow(1, 0, STATE.start); // [E, 3]
         let states = sigmoid(h.narrow(1, STATE.start, STATE.len())); // [E, 2]
         Tensor::cat(vec![logits, states], 1)
-    }
-
-    /// [e_ij, g_ij], what the first layer multiplies per pair.
-    fn pair_features(edge_attr: Tensor<2>, pairs: Option<Tensor<2>>) -> Tensor<2> {
-        let mut f = vec![edge_attr];
-        f.extend(pairs);
-        Tensor::cat(f, 1)
     }
 }
 
@@ -161,7 +162,7 @@ impl EdgeUpdate {
         pairs: Option<Tensor<2>>,
     ) -> Tensor<2> {
         let layer = &self.layers[0];
-        let f = Self::pair_features(edge_attr, pairs);
+        let f = pair_features(edge_attr, pairs);
         let bias = bias_or_zeros(layer);
         pair_linear(x, f, layer.weight.val(), bias, edges)
     }

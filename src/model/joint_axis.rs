@@ -10,7 +10,7 @@ use burn::tensor::activation::relu;
 
 use std::sync::Arc;
 
-use super::edge_update::JOINT_VECTOR_DIM;
+use super::edge_update::{JOINT_VECTOR_DIM, pair_features};
 use crate::ops::linear::{bias_or_zeros, linear_rows};
 use crate::ops::message::EdgeList;
 use crate::ops::pair_linear::pair_linear;
@@ -111,9 +111,7 @@ impl JointAxisHead {
         let layer = &self.layers[0];
         let w = layer.weight.val();
         let d = x.dims()[1];
-        let mut f = vec![chi.detach()];
-        f.extend(pairs);
-        let f = Tensor::cat(f, 1);
+        let f = pair_features(chi.detach(), pairs);
         let d_f = f.dims()[1];
         let x = x.detach();
         let (nodes, weight) = match geometry {
