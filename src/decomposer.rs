@@ -247,9 +247,9 @@ impl Decomposer {
         let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(f64::from)).collect();
         let (points, centre, scale) = normalize_cloud(&wide)
             .ok_or_else(|| invalid("the cloud has no extent: all points coincide".into()))?;
-        // A run trained at random headings has no heading of its own to read a scan at: it reads every scan at
-        // its principal one, so that one scan at any heading gets the same answer, turned with it.
-        let (points, heading) = if capture.random_yaw == Some(true) {
+        // A run trained at random or principal headings has no heading of its own to read a scan at: it reads
+        // every scan at its principal one, so that one scan at any heading gets the same answer, turned with it.
+        let (points, heading) = if capture.reads_at_principal_heading() {
             let heading = principal_heading(&points);
             (turn_about_z(&points, -heading), heading)
         } else {

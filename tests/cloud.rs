@@ -332,3 +332,50 @@ fn a_turned_capture_is_the_same_cloud_turned_about_z_with_its_joint_axes() {
         }
     }
 }
+
+#[test]
+fn a_capture_at_its_principal_heading_is_the_same_at_any_heading() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::synthetic_model(dir.path(), Category::StorageFurniture, 0, 3);
+    let q = vec![0.2; model.object.joints().len()];
+    let capture = CaptureConfig::new()
+        .with_num_points(256)
+        .with_principal_heading(Some(true));
+    let table = common::name_table();
+    let sample = |capture: &CaptureConfig| {
+        let mut rng = pose_rng(5, model.object.id(), 0);
+        let cloud = model.capture(&q, capture, &mut rng).unwrap();
+        artigraph::graph::GraphSample::new(&model, cloud, &q, &table).unwrap()
+    };
+    let own = sample(&capture);
+    let turned = sample(&capture.clone().with_random_yaw(Some(true)));
+    // Both clouds sit at their principal heading, so the random turn is undone, joint axes and pivots with it.
+    let heading = artigraph::cloud::principal_heading(&own.points);
+    assert!(
+        heading.sin().abs() < 1e-4 && heading.cos() > 0.0,
+        "{heading}"
+    );
+    assert_eq!(own.labels, turned.labels);
+    for (a, b) in own.points.iter().zip(&turned.points) {
+        assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-4), "{a:?} vs {b:?}");
+    }
+    let mut axes = 0;
+    for (a, b) in own.edges.iter().zip(&turned.edges) {
+        if let (Some(x), Some(y)) = (a.axis, b.axis) {
+            assert!((0..3).all(|k| (x[k] - y[k]).abs() < 1e-4), "{x:?} vs {y:?}");
+            axes += 1;
+        }
+        if let (Some(x), Some(y)) = (a.pivot, b.pivot) {
+            assert!((0..3).all(|k| (x[k] - y[k]).abs() < 1e-4), "{x:?} vs {y:?}");
+        }
+    }
+    assert!(axes > 0);
+    // The object's own heading is not its principal one, so the turn did something.
+    let plain = sample(&CaptureConfig::new().with_num_points(256));
+    let moved = plain
+        .points
+        .iter()
+        .zip(&own.points)
+        .any(|(a, b)| (0..2).any(|k| (a[k] - b[k]).abs() > 1e-2));
+    assert!(moved);
+}

@@ -30,6 +30,19 @@ pub struct CaptureConfig {
     /// off.
     #[config(default = "None")]
     pub random_yaw: Option<bool>,
+    /// Then turn every cloud to its own principal heading ([`principal_heading`]), as `Decomposer` turns a
+    /// scan: a box-like object's horizontal joint axes then lie near x or y, where at a random heading the
+    /// network must read the heading off the parts' correlations first. `null` is off.
+    #[config(default = "None")]
+    pub principal_heading: Option<bool>,
+}
+
+impl CaptureConfig {
+    /// Whether a model trained on these clouds reads a scan at its principal heading: a random heading leaves
+    /// it no heading of its own, and a principal one is the frame it learned in.
+    pub fn reads_at_principal_heading(&self) -> bool {
+        self.random_yaw == Some(true) || self.principal_heading == Some(true)
+    }
 }
 
 /// One cloud: points centred and scaled into the unit sphere, with a class-agnostic part label per point.
@@ -146,13 +159,19 @@ impl SurfaceModel {
         let mut label_part: Vec<usize> = (0..num_parts).collect();
         label_part.shuffle(rng);
         // Drawn after every other draw, so that clouds without it are the ones made before it existed.
-        let yaw = if config.random_yaw == Some(true) {
+        let mut yaw = if config.random_yaw == Some(true) {
             let angle = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle)
         } else {
             UnitQuaternion::identity()
         };
-        let kept: Vec<[f64; 3]> = keep.iter().map(|&i| (yaw * raw[i].coords).into()).collect();
+        let mut kept: Vec<[f64; 3]> = keep.iter().map(|&i| (yaw * raw[i].coords).into()).collect();
+        if config.principal_heading == Some(true) {
+            let turned: Vec<[f32; 3]> = kept.iter().map(|p| p.map(|v| v as f32)).collect();
+            let heading = principal_heading(&turned);
+            yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -heading) * yaw;
+            kept = keep.iter().map(|&i| (yaw * raw[i].coords).into()).collect();
+        }
         let (points, centre, scale) = normalize_cloud(&kept).ok_or_else(|| Error::Invalid {
             path: self.object.source().to_path_buf(),
             problem: "the sampled cloud has no extent".into(),

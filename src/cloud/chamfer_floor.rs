@@ -47,6 +47,7 @@ pub fn chamfer_floor(
 ) -> crate::Result<ChamferFloor> {
     let capture = &CaptureConfig {
         random_yaw: None,
+        principal_heading: None,
         ..capture.clone()
     };
     let q = sample_state(&model.object, rng);
