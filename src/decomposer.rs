@@ -33,7 +33,7 @@ use crate::cloud::{
 };
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
-use crate::eval::metrics::JointAxis;
+use crate::eval::metrics::{JointAxis, snap_joint_axes};
 use crate::graph::{JointType, NameTable, candidate_pairs};
 use crate::model::dvae::{DiscreteVae, OutputRows};
 use crate::model::edge_update::{CONF, STATE, TYPE};
@@ -326,7 +326,7 @@ impl Decomposer {
             pair_tensor,
         );
         let chi = out.chi;
-        let joint_axis = out
+        let mut joint_axis: Vec<JointAxis> = out
             .joint_axis
             .map(|t| {
                 host(t)
@@ -335,6 +335,9 @@ impl Decomposer {
                     .collect()
             })
             .unwrap_or_default();
+        if self.mpnn.snaps_axes() {
+            snap_joint_axes(&mut joint_axis, &pairs, points, labels, num_parts);
+        }
         Ok(Prediction {
             lang: host(out.lang),
             confidence: host(sigmoid(chi.clone().narrow(1, CONF, 1))),

@@ -379,3 +379,53 @@ fn a_capture_at_its_principal_heading_is_the_same_at_any_heading() {
         .any(|(a, b)| (0..2).any(|k| (a[k] - b[k]).abs() > 1e-2));
     assert!(moved);
 }
+
+#[test]
+fn a_slabs_directions_are_its_edges_and_its_normal() {
+    // A door-like slab, 0.8 wide, 2 high, 0.04 thick, turned 30° about z, beside a part of one point.
+    let (c, s) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+    let mut points = Vec::new();
+    for a in 0..=20 {
+        for b in 0..=40 {
+            for t in [-0.02f32, 0.02] {
+                let (x, y, z) = (a as f32 * 0.04 - 0.4, t, b as f32 * 0.05 - 1.0);
+                points.push([c * x - s * y, s * x + c * y, z]);
+            }
+        }
+    }
+    let mut labels = vec![0u32; points.len()];
+    points.push([3.0, 3.0, 3.0]);
+    labels.push(1);
+    let directions = artigraph::cloud::part_directions(&points, &labels, 2);
+    let near = |v: [f32; 3], list: &[[f32; 3]]| {
+        list.iter()
+            .any(|d| (0..3).map(|k| v[k] * d[k]).sum::<f32>().abs() > 1.0 - 1e-5)
+    };
+    let (width, normal, up) = ([c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]);
+    for v in [width, normal, up] {
+        assert!(
+            near(v, &directions[0][..3]),
+            "{v:?} not in {:?}",
+            directions[0]
+        );
+    }
+    for v in [width, normal] {
+        assert!(
+            near(v, &directions[0][3..]),
+            "{v:?} not in {:?}",
+            directions[0]
+        );
+    }
+    // Too few points for a direction of its own: the frame's axes.
+    assert_eq!(
+        directions[1][..3],
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    );
+    // The nearest candidate to an axis read 20° off the hinge, turned to the reading's side.
+    let read = [0.0, -20f32.to_radians().sin(), -20f32.to_radians().cos()];
+    let snapped = artigraph::cloud::nearest_direction(
+        read,
+        artigraph::cloud::joint_axis_candidates(&directions, 1, 0),
+    );
+    assert!((snapped[2] + 1.0).abs() < 1e-5, "{snapped:?}");
+}

@@ -3,8 +3,8 @@
 mod common;
 
 use artigraph::asset::synthetic::Category;
-use artigraph::cloud::{CaptureConfig, sample_state};
-use artigraph::eval::metrics::{JointAxis, MetricsAccumulator, ObjectPrediction};
+use artigraph::cloud::{CaptureConfig, joint_axis_candidates, part_directions, sample_state};
+use artigraph::eval::metrics::{JointAxis, MetricsAccumulator, ObjectPrediction, snap_joint_axes};
 use artigraph::graph::{EdgeTarget, GraphSample, JointType, pair_index, pose_rng};
 
 fn sample(category: Category, index: usize) -> GraphSample {
@@ -129,6 +129,79 @@ fn a_turned_axis_and_a_moved_pivot_give_their_angle_and_distance() {
     let m = acc.summary();
     assert!((m.axis_err_deg.unwrap() - 30.0).abs() < 0.01, "{m:?}");
     assert!((m.pivot_err_cm.unwrap() - 5.0).abs() < 0.01, "{m:?}");
+}
+
+/// A unit vector perpendicular to `a` (unit).
+fn perpendicular(a: [f32; 3]) -> [f32; 3] {
+    let other = if a[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let dot: f32 = (0..3).map(|k| a[k] * other[k]).sum();
+    let n: [f32; 3] = std::array::from_fn(|k| other[k] - dot * a[k]);
+    let len = n.iter().map(|v| v * v).sum::<f32>().sqrt();
+    n.map(|v| v / len)
+}
+
+#[test]
+fn an_axis_read_near_a_parts_direction_is_snapped_onto_it() {
+    let table = common::name_table();
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::synthetic_model(dir.path(), Category::StorageFurniture, 2, 4);
+    let mut rng = pose_rng(3, model.object.id(), 0);
+    let q = sample_state(&model.object, &mut rng);
+    // At a random heading, so that the drawers' axes are not the frame's.
+    let capture = CaptureConfig::new()
+        .with_num_points(512)
+        .with_random_yaw(Some(true));
+    let cloud = model.capture(&q, &capture, &mut rng).unwrap();
+    let s = GraphSample::new(&model, cloud, &q, &table).unwrap();
+    let mut p = perfect(&s, &table);
+    let (mut joints, mut horizontal) = (0, 0);
+    for (e, target) in s.edges.iter().enumerate() {
+        let Some(a) = target.axis else { continue };
+        joints += 1;
+        horizontal += usize::from(a[2].abs() < 0.5 && a[0].abs().max(a[1].abs()) < 0.99);
+        let n = perpendicular(a);
+        let (c, sn) = (15f32.to_radians().cos(), 15f32.to_radians().sin());
+        let old = p.joint_axis[e];
+        p.joint_axis[e].axis = std::array::from_fn(|k| c * a[k] + sn * n[k]);
+        p.joint_axis[e].pivot = old.pivot;
+    }
+    assert!(
+        joints >= 2 && horizontal >= 1,
+        "{joints} joints, {horizontal} off the frame's axes"
+    );
+    let before = p.joint_axis.clone();
+    let score = |p: &ObjectPrediction| {
+        let mut acc = MetricsAccumulator::default();
+        acc.add(&s, p, &table);
+        acc.summary()
+    };
+    assert!((score(&p).axis_err_deg.unwrap() - 15.0).abs() < 0.01);
+    snap_joint_axes(
+        &mut p.joint_axis,
+        &s.edge_index,
+        &s.points,
+        &s.labels,
+        s.num_nodes,
+    );
+    // Drawers slide along their depth: 15° off, each is read as its part's direction, within what the
+    // principal axes of 512 points resolve (a drawer's footprint is nearly square, so about 3°).
+    let snapped = score(&p);
+    assert!(snapped.axis_err_deg.unwrap() < 4.0, "{snapped:?}");
+    let directions = part_directions(&s.points, &s.labels, s.num_nodes);
+    for ((a, b), &[i, j]) in before.iter().zip(&p.joint_axis).zip(&s.edge_index) {
+        assert_eq!((a.pivot, a.span), (b.pivot, b.span));
+        // One of the pair's candidates, on the prediction's side.
+        let dot: f32 = (0..3).map(|k| a.axis[k] * b.axis[k]).sum();
+        let mut candidates = joint_axis_candidates(&directions, i as usize, j as usize);
+        assert!(
+            dot > 0.0 && candidates.any(|c| c == b.axis || c.map(|v| -v) == b.axis),
+            "{a:?} -> {b:?}"
+        );
+    }
 }
 
 #[test]

@@ -2,6 +2,7 @@
 //! edge_f1 and tree_acc on the joints decoded as a maximum spanning arborescence.
 
 use super::arborescence::decode_parents;
+use crate::cloud::{joint_axis_candidates, nearest_direction, part_directions};
 use crate::graph::{GraphSample, JointType, NameTable, pair_index};
 
 /// The model's answer for one object, on the host, in the sample's node and pair order.
@@ -61,6 +62,24 @@ impl JointAxis {
             .map(|a| (d[a] - along * direction[a] as f64).powi(2))
             .sum::<f64>()
             .sqrt()
+    }
+}
+
+/// Every pair's axis in `axes` (in `pairs`' order, (parent, child)) read as the nearest principal direction of
+/// its two parts' points or the vertical ([`crate::cloud::joint_axis_candidates`]); pivots and spans unchanged.
+pub fn snap_joint_axes(
+    axes: &mut [JointAxis],
+    pairs: &[[u32; 2]],
+    points: &[[f32; 3]],
+    labels: &[u32],
+    num_parts: usize,
+) {
+    let directions = part_directions(points, labels, num_parts);
+    for (head, &[i, j]) in axes.iter_mut().zip(pairs) {
+        let (i, j) = (i as usize, j as usize);
+        if i < num_parts && j < num_parts {
+            head.axis = nearest_direction(head.axis, joint_axis_candidates(&directions, i, j));
+        }
     }
 }
 

@@ -43,6 +43,12 @@ pub struct MpnnConfig {
     /// alone (configs written before the head read so).
     #[config(default = "Some(128)")]
     pub axis_hidden: Option<usize>,
+    /// Read each pair's predicted axis as the nearest principal direction of its two parts' points, or the
+    /// vertical ([`crate::cloud::part_directions`]): on real objects the regressed axis lands near the right
+    /// one more often than on it. Changes no weight; `null` (configs written before it) is the head's own
+    /// answer.
+    #[config(default = "Some(true)")]
+    pub axis_snap: Option<bool>,
 }
 
 impl MpnnConfig {
@@ -77,6 +83,7 @@ impl MpnnConfig {
             lang_head,
             axis_head,
             input_dim: self.input_dim,
+            snap_axes: self.axis_snap == Some(true),
         }
     }
 }
@@ -95,6 +102,8 @@ pub struct Mpnn {
     /// Where the part geometry starts in a node's features.
     #[module(skip)]
     input_dim: usize,
+    #[module(skip)]
+    snap_axes: bool,
 }
 
 /// The network's answer for a batch of graphs.
@@ -112,6 +121,11 @@ pub struct MpnnOutput {
 impl Mpnn {
     pub fn iterations(&self) -> usize {
         self.rounds.len()
+    }
+
+    /// Whether the axis head's answers are read snapped to the parts' directions ([`MpnnConfig::axis_snap`]).
+    pub fn snaps_axes(&self) -> bool {
+        self.snap_axes
     }
 
     /// Edge features start as zeros: connectivity is unknown at inference.

@@ -21,7 +21,9 @@ use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
 use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry_with, part_geometry};
 use crate::error::Error;
 use crate::eval::batch_metrics::{BatchFigures, batch_figures};
-use crate::eval::metrics::{DecompositionMetrics, JointAxis, MetricsAccumulator, ObjectPrediction};
+use crate::eval::metrics::{
+    DecompositionMetrics, JointAxis, MetricsAccumulator, ObjectPrediction, snap_joint_axes,
+};
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::joint_axis::JOINT_AXIS_DIM;
@@ -565,7 +567,7 @@ pub fn evaluate_gnn(
             let s = &item.sample;
             let e = s.num_edges();
             let rows = &chi[edge * 5..(edge + e) * 5];
-            let prediction = ObjectPrediction {
+            let mut prediction = ObjectPrediction {
                 lang: lang[node * dim..(node + s.num_nodes) * dim].to_vec(),
                 conf_logit: rows.chunks(5).map(|r| r[CONF]).collect(),
                 type_logits: rows
@@ -585,6 +587,15 @@ pub fn evaluate_gnn(
                     })
                     .unwrap_or_default(),
             };
+            if model.mpnn.snaps_axes() {
+                snap_joint_axes(
+                    &mut prediction.joint_axis,
+                    &s.edge_index,
+                    &s.points,
+                    &s.labels,
+                    s.num_nodes,
+                );
+            }
             acc.add(s, &prediction, &table);
             node += s.num_nodes;
             edge += e;
