@@ -29,7 +29,8 @@ use burn::prelude::*;
 use burn::tensor::activation::{sigmoid, softmax};
 
 use crate::cloud::{
-    PAIR_GEOMETRY_DIM, normalize_cloud, part_seeded_fps, principal_heading, turn_about_z,
+    PAIR_GEOMETRY_DIM, hinge_pivot, normalize_cloud, part_seeded_fps, points_by_part,
+    principal_heading, turn_about_z,
 };
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
@@ -371,6 +372,11 @@ impl Decomposer {
             })
             .collect();
         let parents = decode_parents(num_parts, &prediction.pairs, &prediction.confidence);
+        // Only the decoded hinges are read off their parts: every pair's would cost N² cross-sections.
+        let hinges = self
+            .mpnn
+            .snaps_pivots()
+            .then(|| points_by_part(&input.points, &input.labels, num_parts));
         let mut joints = Vec::new();
         let mut root = None;
         for (child, parent) in parents.iter().enumerate() {
@@ -379,9 +385,13 @@ impl Decomposer {
                 continue;
             };
             let e = crate::graph::pair_index(num_parts, parent, child);
+            let hinge = hinges
+                .as_ref()
+                .map(|parts| [&parts[parent][..], &parts[child][..]]);
             joints.push(prediction.joint(
                 e,
                 [part_labels[parent], part_labels[child]],
+                hinge,
                 cloud,
                 input,
             ));
@@ -446,11 +456,13 @@ pub struct Prediction {
 impl Prediction {
     /// Pair `e`, from `parent` to `child` (input labels), as a joint: its more probable type, that type's state,
     /// its axis and pivot carried back to the input's frame, and the state as a value within the range `cloud`
-    /// declares or else the predicted one.
+    /// declares or else the predicted one. With `hinge`, the parent's and the child's points, a revolute
+    /// joint's pivot is read off the child's cross-section ([`hinge_pivot`]).
     fn joint(
         &self,
         e: usize,
         [parent, child]: [u32; 2],
+        hinge: Option<[&[[f32; 3]]; 2]>,
         cloud: &PartCloud,
         input: &PreparedCloud,
     ) -> Joint {
@@ -478,7 +490,11 @@ impl Prediction {
         let range = declared.or(predicted);
         let pivot = head
             .filter(|_| joint_type == JointType::Revolute)
-            .map(|h| input.to_input_point(h.pivot));
+            .map(|h| match hinge {
+                Some([parent, child]) => hinge_pivot(h.axis, h.pivot, parent, child),
+                None => h.pivot,
+            })
+            .map(|p| input.to_input_point(p));
         Joint {
             parent,
             child,

@@ -429,3 +429,32 @@ fn a_slabs_directions_are_its_edges_and_its_normal() {
     );
     assert!((snapped[2] + 1.0).abs() < 1e-5, "{snapped:?}");
 }
+
+#[test]
+fn a_hinge_pivot_is_read_at_the_edge_beside_the_parent() {
+    // A door slab at x in [-1, 0], y in [-0.04, 0], hinged about z at its edge x = 0 to a panel beside it at
+    // x in [0, 1], y = -0.02: both sampled on grids, all heights z in [0, 1].
+    let mut panel = Vec::new();
+    let mut door = Vec::new();
+    for a in 0..=10 {
+        for b in 0..=10 {
+            let (s, t) = (a as f32 / 10.0, b as f32 / 10.0);
+            panel.push([s, -0.02, t]);
+            door.extend([[-s, -0.04, t], [-s, 0.0, t]]);
+        }
+    }
+    let axis = [0.0, 0.0, 1.0];
+    let on_hinge = |p: [f32; 3]| p[0].abs() < 1e-4 && (-0.04 - 1e-4..=1e-4).contains(&p[1]);
+    // The head's pivot 0.14 off the hinge, half-way up: the slab's edge at x = 0, at the predicted height.
+    let pivot = artigraph::cloud::hinge_pivot(axis, [0.1, 0.1, 0.5], &panel, &door);
+    assert!(
+        on_hinge(pivot) && (pivot[2] - 0.5).abs() < 1e-5,
+        "{pivot:?}"
+    );
+    // Predicted at the free edge, the parent pulls it to the hinge: the free edge is 1 from the panel.
+    let far = artigraph::cloud::hinge_pivot(axis, [-1.0, -0.02, 0.5], &panel, &door);
+    assert!(on_hinge(far), "{far:?}");
+    // A child of one point has no cross-section: the prediction is kept.
+    let kept = artigraph::cloud::hinge_pivot(axis, [0.1, 0.1, 0.5], &panel, &door[..1]);
+    assert_eq!(kept, [0.1, 0.1, 0.5]);
+}

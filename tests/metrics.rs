@@ -4,7 +4,9 @@ mod common;
 
 use artigraph::asset::synthetic::Category;
 use artigraph::cloud::{CaptureConfig, joint_axis_candidates, part_directions, sample_state};
-use artigraph::eval::metrics::{JointAxis, MetricsAccumulator, ObjectPrediction, snap_joint_axes};
+use artigraph::eval::metrics::{
+    JointAxis, MetricsAccumulator, ObjectPrediction, snap_hinge_pivots, snap_joint_axes,
+};
 use artigraph::graph::{EdgeTarget, GraphSample, JointType, pair_index, pose_rng};
 
 fn sample(category: Category, index: usize) -> GraphSample {
@@ -201,6 +203,46 @@ fn an_axis_read_near_a_parts_direction_is_snapped_onto_it() {
             dot > 0.0 && candidates.any(|c| c == b.axis || c.map(|v| -v) == b.axis),
             "{a:?} -> {b:?}"
         );
+    }
+}
+
+#[test]
+fn a_pivot_read_off_the_hinge_edge_comes_back_to_the_axis() {
+    let table = common::name_table();
+    let s = sample(Category::Door, 1);
+    let mut p = perfect(&s, &table);
+    let scale = s.scale as f64;
+    let mut hinges = 0;
+    for (e, target) in s.edges.iter().enumerate() {
+        let (Some(a), Some(pivot)) = (target.axis, target.pivot) else {
+            continue;
+        };
+        hinges += 1;
+        // 10 cm (in object units) off the line, across it.
+        let n = perpendicular(a);
+        let offset = (0.10 / scale) as f32;
+        p.joint_axis[e].pivot = std::array::from_fn(|k| pivot[k] + offset * n[k]);
+    }
+    assert!(hinges >= 1);
+    let score = |p: &ObjectPrediction| {
+        let mut acc = MetricsAccumulator::default();
+        acc.add(&s, p, &table);
+        acc.summary().pivot_err_cm.unwrap()
+    };
+    assert!((score(&p) - 10.0).abs() < 0.01);
+    let before = p.joint_axis.clone();
+    snap_hinge_pivots(
+        &mut p.joint_axis,
+        &s.edge_index,
+        &s.points,
+        &s.labels,
+        s.num_nodes,
+    );
+    // A door turns about the edge of its slab beside the frame: read there, within what 128 points resolve.
+    let snapped = score(&p);
+    assert!(snapped < 1.0, "{snapped}");
+    for (a, b) in before.iter().zip(&p.joint_axis) {
+        assert_eq!((a.axis, a.span), (b.axis, b.span));
     }
 }
 

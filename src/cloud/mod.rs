@@ -18,7 +18,10 @@ pub use chamfer_floor::{ChamferFloor, chamfer_floor};
 pub use fps::{farthest_point_sampling, part_seeded_fps};
 pub use group::{Grouping, GroupingConfig, knn};
 pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
-pub use part_axes::{PART_DIRECTIONS, joint_axis_candidates, nearest_direction, part_directions};
+pub use part_axes::{
+    HINGE_PARENT_WEIGHT, PART_DIRECTIONS, hinge_pivot, joint_axis_candidates, nearest_direction,
+    part_directions, points_by_part,
+};
 pub use part_chamfer::group_part_chamfer;
 pub use part_geometry::{
     PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry, pair_geometry_with, part_geometry,

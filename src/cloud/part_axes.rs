@@ -83,3 +83,105 @@ pub fn nearest_direction(axis: [f32; 3], candidates: impl Iterator<Item = [f32; 
         .max_by(|a, b| dot(a).abs().total_cmp(&dot(b).abs()))
         .map_or(axis, |c| if dot(&c) < 0.0 { c.map(|v| -v) } else { c })
 }
+
+/// How much a hinge candidate's distance to the parent counts against its distance to the predicted pivot
+/// ([`hinge_pivot`]); chosen on `checkpoints/partnet`'s validation split (docs/gnn.md).
+pub const HINGE_PARENT_WEIGHT: f32 = 5.0;
+
+/// A hinge's pivot read off the child's cross-section. Seen along the unit `axis`, a door, lid or handle turns
+/// about a corner or an edge's midpoint of its principal rectangle, and about the one beside its parent. Of the
+/// nine points of that rectangle (its corners, edge midpoints and centre), the one nearest `pivot` plus
+/// [`HINGE_PARENT_WEIGHT`] times its distance to the parent's nearest point, both across the axis, is returned
+/// at `pivot`'s height along the axis; `pivot` itself when the child has fewer than two points or the parent
+/// none. `parent` and `child` are the two parts' points ([`points_by_part`]).
+pub fn hinge_pivot(
+    axis: [f32; 3],
+    pivot: [f32; 3],
+    parent: &[[f32; 3]],
+    child: &[[f32; 3]],
+) -> [f32; 3] {
+    let dot = |a: [f32; 3], b: [f32; 3]| (0..3).map(|k| a[k] * b[k]).sum::<f32>();
+    // u, v: an orthonormal basis of the plane across the axis.
+    let other = if axis[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let along = dot(other, axis);
+    let u: [f32; 3] = std::array::from_fn(|k| other[k] - along * axis[k]);
+    let norm = dot(u, u).sqrt();
+    if norm.is_nan() || norm <= 1e-6 {
+        return pivot;
+    }
+    let u = u.map(|x| x / norm);
+    let v = [
+        axis[1] * u[2] - axis[2] * u[1],
+        axis[2] * u[0] - axis[0] * u[2],
+        axis[0] * u[1] - axis[1] * u[0],
+    ];
+    let across = |p: [f32; 3]| [dot(p, u), dot(p, v)];
+    let child_points: Vec<[f32; 2]> = child.iter().map(|&p| across(p)).collect();
+    let parent_points: Vec<[f32; 2]> = parent.iter().map(|&p| across(p)).collect();
+    if child_points.len() < 2 || parent_points.is_empty() {
+        return pivot;
+    }
+    // The child's principal rectangle across the axis.
+    let n = child_points.len() as f32;
+    let mean = child_points
+        .iter()
+        .fold([0.0; 2], |m, p| [m[0] + p[0] / n, m[1] + p[1] / n]);
+    let (mut cxx, mut cyy, mut cxy) = (0.0f32, 0.0f32, 0.0f32);
+    for p in &child_points {
+        let (x, y) = (p[0] - mean[0], p[1] - mean[1]);
+        cxx += x * x;
+        cyy += y * y;
+        cxy += x * y;
+    }
+    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    let (e1, e2) = ([angle.cos(), angle.sin()], [-angle.sin(), angle.cos()]);
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for p in &child_points {
+        let d = [p[0] - mean[0], p[1] - mean[1]];
+        for (k, e) in [e1, e2].iter().enumerate() {
+            let t = d[0] * e[0] + d[1] * e[1];
+            lo[k] = lo[k].min(t);
+            hi[k] = hi[k].max(t);
+        }
+    }
+    let predicted = across(pivot);
+    let distance =
+        |a: [f32; 2], b: [f32; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    let mut best = (f32::INFINITY, predicted);
+    for s in [lo[0], 0.5 * (lo[0] + hi[0]), hi[0]] {
+        for t in [lo[1], 0.5 * (lo[1] + hi[1]), hi[1]] {
+            let c = [
+                mean[0] + s * e1[0] + t * e2[0],
+                mean[1] + s * e1[1] + t * e2[1],
+            ];
+            let gap = parent_points
+                .iter()
+                .map(|&p| distance(p, c))
+                .fold(f32::INFINITY, f32::min);
+            let score = distance(c, predicted) + HINGE_PARENT_WEIGHT * gap;
+            if score < best.0 {
+                best = (score, c);
+            }
+        }
+    }
+    if !best.0.is_finite() {
+        return pivot;
+    }
+    let height = dot(pivot, axis);
+    std::array::from_fn(|k| best.1[0] * u[k] + best.1[1] * v[k] + height * axis[k])
+}
+
+/// [num_parts]: each part's points, in cloud order.
+pub fn points_by_part(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> Vec<Vec<[f32; 3]>> {
+    let mut parts = vec![Vec::new(); num_parts];
+    for (p, &l) in points.iter().zip(labels) {
+        if let Some(part) = parts.get_mut(l as usize) {
+            part.push(*p);
+        }
+    }
+    parts
+}

@@ -2,7 +2,9 @@
 //! edge_f1 and tree_acc on the joints decoded as a maximum spanning arborescence.
 
 use super::arborescence::decode_parents;
-use crate::cloud::{joint_axis_candidates, nearest_direction, part_directions};
+use crate::cloud::{
+    hinge_pivot, joint_axis_candidates, nearest_direction, part_directions, points_by_part,
+};
 use crate::graph::{GraphSample, JointType, NameTable, pair_index};
 
 /// The model's answer for one object, on the host, in the sample's node and pair order.
@@ -79,6 +81,23 @@ pub fn snap_joint_axes(
         let (i, j) = (i as usize, j as usize);
         if i < num_parts && j < num_parts {
             head.axis = nearest_direction(head.axis, joint_axis_candidates(&directions, i, j));
+        }
+    }
+}
+
+/// Every pair's pivot in `axes` read as the corner or edge midpoint of the child's cross-section beside the
+/// parent ([`crate::cloud::hinge_pivot`]), about the pair's axis as it stands; axes and spans unchanged.
+pub fn snap_hinge_pivots(
+    axes: &mut [JointAxis],
+    pairs: &[[u32; 2]],
+    points: &[[f32; 3]],
+    labels: &[u32],
+    num_parts: usize,
+) {
+    let parts = points_by_part(points, labels, num_parts);
+    for (head, &[i, j]) in axes.iter_mut().zip(pairs) {
+        if let (Some(parent), Some(child)) = (parts.get(i as usize), parts.get(j as usize)) {
+            head.pivot = hinge_pivot(head.axis, head.pivot, parent, child);
         }
     }
 }

@@ -49,6 +49,11 @@ pub struct MpnnConfig {
     /// answer.
     #[config(default = "Some(true)")]
     pub axis_snap: Option<bool>,
+    /// Read each revolute pair's predicted pivot as the corner or edge midpoint of the child's cross-section
+    /// beside the parent ([`crate::cloud::hinge_pivot`]), after any axis snap. Changes no weight; `null`
+    /// (configs written before it) is the head's own answer.
+    #[config(default = "Some(true)")]
+    pub pivot_snap: Option<bool>,
 }
 
 impl MpnnConfig {
@@ -84,6 +89,7 @@ impl MpnnConfig {
             axis_head,
             input_dim: self.input_dim,
             snap_axes: self.axis_snap == Some(true),
+            snap_pivots: self.pivot_snap == Some(true),
         }
     }
 }
@@ -104,6 +110,8 @@ pub struct Mpnn {
     input_dim: usize,
     #[module(skip)]
     snap_axes: bool,
+    #[module(skip)]
+    snap_pivots: bool,
 }
 
 /// The network's answer for a batch of graphs.
@@ -126,6 +134,11 @@ impl Mpnn {
     /// Whether the axis head's answers are read snapped to the parts' directions ([`MpnnConfig::axis_snap`]).
     pub fn snaps_axes(&self) -> bool {
         self.snap_axes
+    }
+
+    /// Whether the pivots are read off the child's cross-section ([`MpnnConfig::pivot_snap`]).
+    pub fn snaps_pivots(&self) -> bool {
+        self.snap_pivots
     }
 
     /// Edge features start as zeros: connectivity is unknown at inference.

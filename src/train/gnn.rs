@@ -22,7 +22,8 @@ use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry_with, par
 use crate::error::Error;
 use crate::eval::batch_metrics::{BatchFigures, batch_figures};
 use crate::eval::metrics::{
-    DecompositionMetrics, JointAxis, MetricsAccumulator, ObjectPrediction, snap_joint_axes,
+    DecompositionMetrics, JointAxis, MetricsAccumulator, ObjectPrediction, snap_hinge_pivots,
+    snap_joint_axes,
 };
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
 use crate::model::edge_update::{CONF, STATE, TYPE};
@@ -589,6 +590,15 @@ pub fn evaluate_gnn(
             };
             if model.mpnn.snaps_axes() {
                 snap_joint_axes(
+                    &mut prediction.joint_axis,
+                    &s.edge_index,
+                    &s.points,
+                    &s.labels,
+                    s.num_nodes,
+                );
+            }
+            if model.mpnn.snaps_pivots() {
+                snap_hinge_pivots(
                     &mut prediction.joint_axis,
                     &s.edge_index,
                     &s.points,
