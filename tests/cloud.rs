@@ -416,6 +416,16 @@ fn a_slabs_directions_are_its_edges_and_its_normal() {
             directions[0]
         );
     }
+    // As features: the height first, then the width, each with its largest component positive, then the
+    // horizontal major axis at 30° as (cos 60°, sin 60°).
+    let features = artigraph::cloud::part_direction_features(&points, &labels, 2);
+    assert_eq!(features.len(), 2 * artigraph::cloud::PART_DIRECTION_DIM);
+    let expected = [0.0, 0.0, 1.0, c, s, 0.0];
+    assert!(
+        (0..6).all(|k| (features[k] - expected[k]).abs() < 1e-4),
+        "{features:?}"
+    );
+    assert!((features[9] - 0.5).abs() < 1e-4 && (features[10] - 0.75f32.sqrt()).abs() < 1e-4);
     // Too few points for a direction of its own: the frame's axes.
     assert_eq!(
         directions[1][..3],

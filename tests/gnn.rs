@@ -38,6 +38,7 @@ fn parts(count: usize, dim: usize) -> PartDataset {
                 Features {
                     part: true,
                     pairs: true,
+                    ..Features::default()
                 },
             )
         })
@@ -240,4 +241,36 @@ fn the_live_batch_figures_match_the_reported_metrics() {
         );
     }
     assert!(figures.rev_err_deg.1 > 0 && figures.pris_err_cm.1 > 0);
+}
+
+#[test]
+fn a_geometry_with_principal_directions_is_its_own_size() {
+    use artigraph::cloud::{PART_DIRECTION_DIM, PART_GEOMETRY_DIM};
+    let with = MpnnConfig::new().with_geometry_dim(PART_GEOMETRY_DIM + PART_DIRECTION_DIM);
+    let f = Features::of(&with).unwrap();
+    assert!(f.part && f.directions && f.pairs);
+    let plain = Features::of(&MpnnConfig::new()).unwrap();
+    assert!(plain.part && !plain.directions);
+    let err = Features::of(&with.with_geometry_dim(20)).unwrap_err();
+    assert!(
+        err.contains("geometry_dim is 20") && err.contains("27"),
+        "{err}"
+    );
+    // The node features grow by the directions, after ψ and the part geometry.
+    let points = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.5],
+        [0.0, 0.0, 1.0],
+    ];
+    let labels = [0, 0, 1, 1];
+    let psi = vec![0.5f32; 2 * 4];
+    let (nodes, _) = artigraph::train::gnn::cloud_features(&points, &labels, 2, &psi, f);
+    assert_eq!(
+        nodes.len(),
+        2 * (4 + PART_GEOMETRY_DIM + PART_DIRECTION_DIM)
+    );
+    let (plain_nodes, _) = artigraph::train::gnn::cloud_features(&points, &labels, 2, &psi, plain);
+    let width = 4 + PART_GEOMETRY_DIM;
+    assert_eq!(nodes[..width], plain_nodes[..width]);
 }

@@ -19,8 +19,8 @@ pub use fps::{farthest_point_sampling, part_seeded_fps};
 pub use group::{Grouping, GroupingConfig, knn};
 pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
 pub use part_axes::{
-    HINGE_PARENT_WEIGHT, PART_DIRECTIONS, hinge_pivot, joint_axis_candidates, nearest_direction,
-    part_directions, points_by_part,
+    HINGE_PARENT_WEIGHT, PART_DIRECTION_DIM, PART_DIRECTIONS, hinge_pivot, joint_axis_candidates,
+    nearest_direction, part_direction_features, part_directions, points_by_part,
 };
 pub use part_chamfer::group_part_chamfer;
 pub use part_geometry::{

@@ -4,8 +4,9 @@
 
 use nalgebra::{Matrix3, SymmetricEigen};
 
-/// Directions per part: its three principal axes, then its two principal axes in the horizontal plane (a flat
-/// part's horizontal edges, which its 3-D axes mix with the vertical when it stands at an angle).
+/// Directions per part: its three principal axes, largest spread first, then its two principal axes in the
+/// horizontal plane, the major one first (a flat part's horizontal edges, which its 3-D axes mix with the
+/// vertical when it stands at an angle).
 pub const PART_DIRECTIONS: usize = 5;
 
 /// [num_parts] of [`PART_DIRECTIONS`] unit vectors from each part's points. A part of fewer than two points
@@ -49,8 +50,11 @@ pub fn part_directions(
                 ];
             }
             let eigen = SymmetricEigen::new(*c);
+            // Largest spread first, so that a feature built from them keeps its order.
+            let mut order = [0, 1, 2];
+            order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
             let v = |k: usize| {
-                let e = eigen.eigenvectors.column(k);
+                let e = eigen.eigenvectors.column(order[k]);
                 [e[0] as f32, e[1] as f32, e[2] as f32]
             };
             let angle = 0.5 * (2.0 * c[(0, 1)]).atan2(c[(0, 0)] - c[(1, 1)]);
@@ -184,4 +188,29 @@ pub fn points_by_part(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> 
         }
     }
     parts
+}
+
+/// Per part: its three principal axes, largest spread first, each signed so that its largest component is
+/// positive (9), and its horizontal major axis at angle φ as (cos 2φ, sin 2φ), which a flip leaves alone (2).
+/// Beside the part geometry (`gnn.model.geometry_dim` 27), they hand the joint axis head the directions it
+/// otherwise has to find from the spreads and correlations.
+pub const PART_DIRECTION_DIM: usize = 11;
+
+/// [num_parts, PART_DIRECTION_DIM], row-major.
+pub fn part_direction_features(points: &[[f32; 3]], labels: &[u32], num_parts: usize) -> Vec<f32> {
+    let mut out = Vec::with_capacity(num_parts * PART_DIRECTION_DIM);
+    for d in part_directions(points, labels, num_parts) {
+        for v in &d[..3] {
+            let largest = v
+                .iter()
+                .copied()
+                .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+                .unwrap_or(1.0);
+            let sign = if largest < 0.0 { -1.0 } else { 1.0 };
+            out.extend(v.map(|x| x * sign));
+        }
+        let [c, s, _] = d[3];
+        out.extend([c * c - s * s, 2.0 * c * s]);
+    }
+    out
 }

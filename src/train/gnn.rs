@@ -18,7 +18,10 @@ use super::learner::{latest_checkpoint, on_devices, resume_and_render, steps_per
 use super::loader::shuffled_loader;
 use super::metrics::{ScalarInput, ScalarMetric, scalar_input};
 use crate::atomic::{load_module_checked, save_module_atomic, write_atomic};
-use crate::cloud::{PAIR_GEOMETRY_DIM, PART_GEOMETRY_DIM, pair_geometry_with, part_geometry};
+use crate::cloud::{
+    PAIR_GEOMETRY_DIM, PART_DIRECTION_DIM, PART_GEOMETRY_DIM, pair_geometry_with,
+    part_direction_features, part_geometry,
+};
 use crate::error::Error;
 use crate::eval::batch_metrics::{BatchFigures, batch_figures};
 use crate::eval::metrics::{
@@ -62,13 +65,26 @@ pub struct GnnTrainingConfig {
 pub struct Features {
     /// The part geometry after ψ in every node's features.
     pub part: bool,
+    /// The parts' principal directions after the part geometry ([`crate::cloud::part_direction_features`]).
+    pub directions: bool,
     /// The pair geometry g_ij in every edge update.
     pub pairs: bool,
 }
 
 impl Features {
-    /// From `gnn.model.geometry_dim` and `gnn.model.pair_geometry_dim`, each 0 or the one supported size.
+    /// From `gnn.model.geometry_dim` (0, the part geometry's size, or that with the principal directions) and
+    /// `gnn.model.pair_geometry_dim` (0 or its one size).
     pub fn of(model: &MpnnConfig) -> std::result::Result<Self, String> {
+        let with_directions = PART_GEOMETRY_DIM + PART_DIRECTION_DIM;
+        if model.geometry_dim == with_directions {
+            return Ok(Self {
+                directions: true,
+                ..Self::of(&MpnnConfig {
+                    geometry_dim: PART_GEOMETRY_DIM,
+                    ..model.clone()
+                })?
+            });
+        }
         let flag = |name: &str, value: usize, size: usize| match value {
             0 => Ok(false),
             v if v == size => Ok(true),
@@ -77,7 +93,10 @@ impl Features {
             )),
         };
         Ok(Self {
-            part: flag("geometry_dim", model.geometry_dim, PART_GEOMETRY_DIM)?,
+            part: flag("geometry_dim", model.geometry_dim, PART_GEOMETRY_DIM).map_err(|e| {
+                format!("{e} (or {with_directions}, with the principal directions)")
+            })?,
+            directions: false,
             pairs: flag(
                 "pair_geometry_dim",
                 model.pair_geometry_dim,
@@ -133,11 +152,18 @@ pub fn cloud_features(
         return (psi.to_vec(), pairs);
     }
     let dim = psi.len() / num_nodes.max(1);
+    let directions = if features.directions {
+        part_direction_features(points, labels, num_nodes)
+    } else {
+        Vec::new()
+    };
+    let width = directions.len() / num_nodes.max(1);
     let nodes = (0..num_nodes)
         .flat_map(|k| {
             psi[k * dim..(k + 1) * dim]
                 .iter()
                 .chain(&geo[k * PART_GEOMETRY_DIM..(k + 1) * PART_GEOMETRY_DIM])
+                .chain(&directions[k * width..(k + 1) * width])
                 .copied()
         })
         .collect();
