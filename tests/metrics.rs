@@ -103,16 +103,7 @@ fn a_turned_axis_and_a_moved_pivot_give_their_angle_and_distance() {
         let (Some(a), Some(pivot)) = (target.axis, target.pivot) else {
             continue;
         };
-        // A unit vector perpendicular to the axis.
-        let other = if a[0].abs() < 0.9 {
-            [1.0, 0.0, 0.0]
-        } else {
-            [0.0, 1.0, 0.0]
-        };
-        let dot: f32 = (0..3).map(|k| a[k] * other[k]).sum();
-        let mut n: [f32; 3] = std::array::from_fn(|k| other[k] - dot * a[k]);
-        let len = n.iter().map(|v| v * v).sum::<f32>().sqrt();
-        n.iter_mut().for_each(|v| *v /= len);
+        let n = perpendicular(a);
         // 30° off the axis, and the pivot 5 cm (in object units) off the line.
         let (c, sn) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
         let offset = (0.05 / scale) as f32;
