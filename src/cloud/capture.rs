@@ -287,6 +287,11 @@ pub fn normalize_cloud(points: &[[f64; 3]]) -> Option<(Vec<[f32; 3]>, [f64; 3], 
     Some((normalized, centre.into(), scale))
 }
 
+/// The angle from x of the major axis of a 2-D spread with second moments `cxx`, `cyy` and `cxy`, in (−π/2, π/2].
+pub(super) fn principal_angle(cxx: f64, cyy: f64, cxy: f64) -> f64 {
+    0.5 * (2.0 * cxy).atan2(cxx - cyy)
+}
+
 /// The heading about z of `points`' horizontal principal axis, its sign set by the skew along that axis, in
 /// radians: turning a cloud by −heading gives every heading of it the same points, up to rounding. Used where a
 /// model trained at random headings reads a scan, so that the answer does not depend on the scan's heading. A
@@ -303,7 +308,7 @@ pub fn principal_heading(points: &[[f32; 3]]) -> f64 {
         cyy += y * y;
         cxy += x * y;
     }
-    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    let angle = principal_angle(cxx, cyy, cxy);
     let (c, s) = (angle.cos(), angle.sin());
     let skew: f64 = points
         .iter()

@@ -4,6 +4,8 @@
 
 use nalgebra::{Matrix3, SymmetricEigen};
 
+use super::capture::principal_angle;
+
 /// Directions per part: its three principal axes, largest spread first, then its two principal axes in the
 /// horizontal plane, the major one first (a flat part's horizontal edges, which its 3-D axes mix with the
 /// vertical when it stands at an angle).
@@ -57,7 +59,7 @@ pub fn part_directions(
                 let e = eigen.eigenvectors.column(order[k]);
                 [e[0] as f32, e[1] as f32, e[2] as f32]
             };
-            let angle = 0.5 * (2.0 * c[(0, 1)]).atan2(c[(0, 0)] - c[(1, 1)]);
+            let angle = principal_angle(c[(0, 0)], c[(1, 1)], c[(0, 1)]);
             let (cos, sin) = (angle.cos() as f32, angle.sin() as f32);
             [v(0), v(1), v(2), [cos, sin, 0.0], [-sin, cos, 0.0]]
         })
@@ -141,7 +143,7 @@ pub fn hinge_pivot(
         cyy += y * y;
         cxy += x * y;
     }
-    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    let angle = principal_angle(f64::from(cxx), f64::from(cyy), f64::from(cxy)) as f32;
     let (e1, e2) = ([angle.cos(), angle.sin()], [-angle.sin(), angle.cos()]);
     let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
     for p in &child_points {
