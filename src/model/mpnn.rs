@@ -131,14 +131,16 @@ impl Mpnn {
         self.rounds.len()
     }
 
-    /// Whether the axis head's answers are read snapped to the parts' directions ([`MpnnConfig::axis_snap`]).
+    /// Whether the axis head's answers are read snapped to the parts' directions ([`MpnnConfig::axis_snap`]);
+    /// never without the head, so that callers skip the parts' directions there is nothing to snap to.
     pub fn snaps_axes(&self) -> bool {
-        self.snap_axes
+        self.snap_axes && self.axis_head.is_some()
     }
 
-    /// Whether the pivots are read off the child's cross-section ([`MpnnConfig::pivot_snap`]).
+    /// Whether the pivots are read off the child's cross-section ([`MpnnConfig::pivot_snap`]); never without
+    /// the head.
     pub fn snaps_pivots(&self) -> bool {
-        self.snap_pivots
+        self.snap_pivots && self.axis_head.is_some()
     }
 
     /// Edge features start as zeros: connectivity is unknown at inference.
