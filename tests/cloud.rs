@@ -11,11 +11,12 @@ use artigraph::graph::pose_rng;
 #[test]
 fn every_part_gets_a_point_even_in_a_tiny_cloud() {
     let dir = tempfile::tempdir().unwrap();
-    // 16 points against up to 13 parts with handles of a few cm²: area weighting alone would starve them.
-    let capture = CaptureConfig::new().with_num_points(16);
+    // 16 points against up to 13 parts with handles of a few cm², and a keyboard's 33 parts in as many points:
+    // area weighting alone would starve them.
     for category in Category::ALL {
         for index in 0..6 {
             let model = common::synthetic_model(dir.path(), category, index, 11);
+            let capture = CaptureConfig::new().with_num_points(16.max(model.parts.parts.len()));
             let mut rng = pose_rng(1, model.object.id(), 0);
             let q = sample_state(&model.object, &mut rng);
             let cloud = model.capture(&q, &capture, &mut rng).unwrap();

@@ -10,8 +10,8 @@ static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// A tiny run's GNN trained on one device, on ndarray twice and on ndarray beside flex.
 /// - The two pairs split every epoch alike and sum the same gradients, so their weights agree to rounding.
-/// - Two devices take one optimiser step per pair of batches, so their weights are not the one device's; their
-///   joints' test metrics are close to its.
+/// - Two devices take one optimiser step per pair of batches, so their weights are not the one device's; given
+///   twice the epochs, as many steps, their joints' test metrics are close to its.
 #[test]
 fn the_gnn_trains_on_two_devices_as_on_one() {
     let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
@@ -23,9 +23,12 @@ fn the_gnn_trains_on_two_devices_as_on_one() {
     }
     config.gnn.num_epochs = 20;
     let parts = common::part_data_of(&config);
-    let train = |devices, name| common::gnn_trained_on(&config, &parts, devices, name);
+    // Two devices take one step per pair of batches: twice the epochs give them the one device's steps.
+    let mut doubled = config.clone();
+    doubled.gnn.num_epochs *= 2;
     use DeviceChoice::{Flex, Ndarray};
-    let (one, w_one) = train(None, "one");
+    let (one, w_one) = common::gnn_trained_on(&config, &parts, None, "one");
+    let train = |devices, name| common::gnn_trained_on(&doubled, &parts, devices, name);
     let (two, w_two) = train(Some(vec![Ndarray, Ndarray]), "ndarray x2");
     let (mixed, w_mixed) = train(Some(vec![Ndarray, Flex]), "ndarray+flex");
 
@@ -43,8 +46,10 @@ fn the_gnn_trains_on_two_devices_as_on_one() {
             );
         }
     }
-    assert_ne!(w_one, w_two, "two devices train in half the steps");
-    // Half the steps teach the names less in 20 epochs (lang acc 0.44 against 0.69 here); the joints alike.
+    assert_ne!(
+        w_one, w_two,
+        "two devices average each pair of batches' gradients"
+    );
     for (a, b, what) in [
         (two.conf_acc, one.conf_acc, "conf acc"),
         (two.type_acc, one.type_acc, "type acc"),

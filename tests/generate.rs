@@ -25,13 +25,17 @@ fn read_tree(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
 }
 
 #[test]
-fn two_instances_of_six_categories_load_without_failure() {
+fn two_instances_of_every_category_load_without_failure() {
     let dir = tempfile::tempdir().unwrap();
-    assert_eq!(write_dataset(dir.path(), &Category::ALL, 2, 1).unwrap(), 12);
+    let n = Category::ALL.len();
+    assert_eq!(
+        write_dataset(dir.path(), &Category::ALL, 2, 1).unwrap(),
+        2 * n
+    );
     let summary = DatasetSummary::of_folder(dir.path()).unwrap();
-    assert_eq!(summary.objects, 12);
+    assert_eq!(summary.objects, 2 * n);
     assert!(summary.failed.is_empty(), "{:?}", summary.failed);
-    assert_eq!(summary.categories.len(), 6);
+    assert_eq!(summary.categories.len(), n);
     assert!(summary.categories.values().all(|&n| n == 2));
 }
 
@@ -70,6 +74,27 @@ fn an_interrupted_generation_resumes() {
     std::fs::write(partial.join("textured_objs/link_0.obj"), "v 0 0").unwrap();
     write_dataset(dir.path(), &[Category::Laptop], 3, 0).unwrap();
     assert!(!partial.exists());
+    assert_eq!(read_tree(dir.path()), before);
+}
+
+#[test]
+fn objects_an_earlier_generator_wrote_are_written_again() {
+    use artigraph::asset::synthetic::is_generated;
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), &[Category::Laptop], 2, 0).unwrap();
+    let before = read_tree(dir.path());
+    assert!(is_generated(dir.path(), Category::Laptop, 1, 0));
+    // Version 1 wrote no version and built its objects facing +x: such a folder is stale, not whole.
+    let stale = object_dirs(dir.path()).unwrap().remove(1);
+    let meta = stale.join("meta.json");
+    let text = std::fs::read_to_string(&meta).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    value.as_object_mut().unwrap().remove("generator_version");
+    std::fs::write(&meta, value.to_string()).unwrap();
+    std::fs::write(stale.join("textured_objs/link_1.obj"), "v 0 0 0\n").unwrap();
+    assert!(!is_generated(dir.path(), Category::Laptop, 1, 0));
+    assert!(is_generated(dir.path(), Category::Laptop, 0, 0));
+    write_dataset(dir.path(), &[Category::Laptop], 2, 0).unwrap();
     assert_eq!(read_tree(dir.path()), before);
 }
 
@@ -160,4 +185,126 @@ fn doors_come_with_lever_and_pull_handles_and_table3_groups_select_them() {
         lever > 3 && pull > 3,
         "{lever} lever and {pull} pull handles"
     );
+}
+
+#[test]
+fn a_prism_approaches_its_cylinder() {
+    use artigraph::asset::synthetic::prism;
+    let (r, h) = (0.3, 2.0);
+    let closed = prism(2, [1.0, 2.0, 0.0], [0.0, h], [r, r], 256, [true, true]);
+    let exact = std::f64::consts::TAU * r * h + 2.0 * std::f64::consts::PI * r * r;
+    assert!(
+        (closed.area() / exact - 1.0).abs() < 1e-3,
+        "{}",
+        closed.area()
+    );
+    let open = prism(2, [1.0, 2.0, 0.0], [0.0, h], [r, r], 256, [true, false]);
+    let cap = std::f64::consts::PI * r * r;
+    assert!(((closed.area() - open.area()) / cap - 1.0).abs() < 1e-3);
+    // Along x, centred on the other two coordinates.
+    let along_x = prism(0, [0.0, 2.0, 3.0], [-1.0, 1.0], [r, r], 16, [false, false]);
+    assert!(
+        along_x
+            .vertices
+            .iter()
+            .all(|v| (v.x.abs() - 1.0).abs() < 1e-12)
+    );
+    assert!(
+        along_x
+            .vertices
+            .iter()
+            .all(|v| (((v.y - 2.0).powi(2) + (v.z - 3.0).powi(2)).sqrt() - r).abs() < 1e-12)
+    );
+}
+
+/// Parts per object over 30 instances of `category`: (least, most), and the deepest chain of joints.
+fn part_counts(category: Category) -> (usize, usize, usize) {
+    let (mut least, mut most, mut deepest) = (usize::MAX, 0, 0);
+    for index in 0..30 {
+        let object = generate(category, index, 4);
+        least = least.min(object.links.len());
+        most = most.max(object.links.len());
+        for joint in &object.joints {
+            let (mut depth, mut link) = (1, joint.parent);
+            while let Some(up) = object.joints.iter().find(|j| j.child == link) {
+                depth += 1;
+                link = up.parent;
+            }
+            deepest = deepest.max(depth);
+        }
+    }
+    (least, most, deepest)
+}
+
+#[test]
+fn the_real_categories_have_partnet_mobilitys_part_counts_and_trees() {
+    // Many small parts on one body, as PartNet-Mobility's keyboards, remotes, cameras and ovens have.
+    for (category, at_least) in [
+        (Category::Keyboard, 24),
+        (Category::Remote, 12),
+        (Category::Camera, 6),
+        (Category::Oven, 8),
+        (Category::Microwave, 5),
+    ] {
+        let (_, most, deepest) = part_counts(category);
+        assert!(most >= at_least, "{category}: at most {most} parts");
+        assert_eq!(deepest, 1, "{category}: every part on the body");
+    }
+    // A stapler is a chain: base, magazine (`lid`), arm (`stapler_body`).
+    let stapler = generate(Category::Stapler, 0, 4);
+    assert_eq!(part_counts(Category::Stapler), (3, 3, 2));
+    let names: Vec<&str> = stapler.links.iter().map(|l| l.part_name.as_str()).collect();
+    assert_eq!(names, ["stapler_base", "lid", "stapler_body"]);
+    for category in [
+        Category::Bottle,
+        Category::Bucket,
+        Category::KitchenPot,
+        Category::Knife,
+    ] {
+        assert_eq!(part_counts(category), (2, 2, 1), "{category}");
+    }
+    // Knobs, caps and rotors are continuous: no range, so no state target.
+    let continuous = Category::ALL
+        .iter()
+        .flat_map(|&c| (0..10).map(move |i| generate(c, i, 4)))
+        .flat_map(|o| o.joints)
+        .filter(|j| j.kind == JointKind::Continuous)
+        .inspect(|j| assert!(j.limits.is_none()))
+        .count();
+    assert!(continuous > 10, "{continuous}");
+}
+
+#[test]
+fn the_gallery_draws_a_panel_per_category() {
+    use artigraph::cloud::{CaptureConfig, SurfaceModel, rest_state};
+    use artigraph::export::{GalleryPanel, draw_gallery};
+    use rand::SeedableRng;
+    let dir = tempfile::tempdir().unwrap();
+    let categories = [Category::Bucket, Category::Keyboard, Category::Stapler];
+    write_dataset(dir.path(), &categories, 1, 0).unwrap();
+    let panels: Vec<GalleryPanel> = object_dirs(dir.path())
+        .unwrap()
+        .iter()
+        .map(|d| {
+            let model = SurfaceModel::load(d).unwrap();
+            let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+            let capture = CaptureConfig::new().with_num_points(256);
+            let cloud = model
+                .capture(&rest_state(&model.object), &capture, &mut rng)
+                .unwrap();
+            GalleryPanel {
+                title: model.object.id().to_string(),
+                points: cloud.points,
+                labels: cloud.labels,
+            }
+        })
+        .collect();
+    let path = dir.path().join("gallery.png");
+    draw_gallery(&panels, 2, &path).unwrap();
+    // PNG: the signature, then IHDR's width and height, big-endian: 2 columns and 2 rows of 240 pixels.
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let be = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!((be(16), be(20)), (480, 480));
+    assert!(!dir.path().join(".gallery.png.tmp.png").exists());
 }

@@ -60,10 +60,9 @@ fn targets_form_a_tree_over_all_ordered_pairs() {
         assert!(parents.iter().all(|&p| p <= 1));
         let body = [
             "furniture_body",
-            "tabletop",
             "door_frame",
             "laptop_base",
-            "glasses_frame",
+            "glasses_body",
             "trashcan_body",
         ];
         let root = parents.iter().position(|&p| p == 0).unwrap();

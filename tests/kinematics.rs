@@ -48,14 +48,14 @@ fn prismatic_motion_moves_every_child_point_by_q_along_the_axis() {
 fn revolute_motion_keeps_distances_to_the_axis_and_doors_open_outwards() {
     let dir = tempfile::tempdir().unwrap();
     let mut checked = 0;
-    for (category, index) in [
+    let cases = [
         (Category::StorageFurniture, 0..16),
         (Category::Door, 0..4),
         (Category::Laptop, 0..4),
     ]
     .into_iter()
-    .flat_map(|(c, r)| r.map(move |i| (c, i)))
-    {
+    .chain(Category::ALL.map(|c| (c, 0..2)));
+    for (category, index) in cases.flat_map(|(c, r)| r.map(move |i| (c, i))) {
         let model = common::synthetic_model(dir.path(), category, index, 5);
         for (j, joint) in model.object.joints().iter().enumerate() {
             if joint.kind != JointKind::Revolute {
@@ -74,11 +74,11 @@ fn revolute_motion_keeps_distances_to_the_axis_and_doors_open_outwards() {
                 assert!((distance(a) - distance(b)).abs() < 1e-9);
             }
             if category == Category::StorageFurniture {
-                // Doors swing out of the front face (+x), never into the body.
+                // Doors swing out of the front face (−x, PartNet-Mobility's front), never into the body.
                 let mean_x =
                     |v: &[Point3<f64>]| v.iter().map(|p| p.x).sum::<f64>() / v.len() as f64;
                 assert!(
-                    mean_x(&moved) > mean_x(&rest) + 1e-3,
+                    mean_x(&moved) < mean_x(&rest) - 1e-3,
                     "{} opens inwards",
                     model.object.id()
                 );

@@ -146,7 +146,7 @@ fn an_axis_read_near_a_parts_direction_is_snapped_onto_it() {
     let q = sample_state(&model.object, &mut rng);
     // At a random heading, so that the drawers' axes are not the frame's.
     let capture = CaptureConfig::new()
-        .with_num_points(512)
+        .with_num_points(1024)
         .with_random_yaw(Some(true));
     let cloud = model.capture(&q, &capture, &mut rng).unwrap();
     let s = GraphSample::new(&model, cloud, &q, &table).unwrap();
@@ -181,7 +181,7 @@ fn an_axis_read_near_a_parts_direction_is_snapped_onto_it() {
         s.num_nodes,
     );
     // Drawers slide along their depth: 15° off, each is read as its part's direction, within what the
-    // principal axes of 512 points resolve (a drawer's footprint is nearly square, so about 3°).
+    // principal axes of 1024 points resolve (a drawer's footprint is nearly square, so about 3°).
     let snapped = score(&p);
     assert!(snapped.axis_err_deg.unwrap() < 4.0, "{snapped:?}");
     let directions = part_directions(&s.points, &s.labels, s.num_nodes);

@@ -482,13 +482,24 @@ fn measure_asdf(
     Ok((result, fitted, seconds_per_pose))
 }
 
-/// The config of one Table 3 category: `base` trained on that category alone in `checkpoints/<category>`, with
-/// the tokenizer of `base`'s run (Point-BERT's tokenizer is likewise pretrained once and frozen).
+/// The config of one Table 3 category: `base`'s model and training on that category alone in
+/// `checkpoints/<category>`, with the tokenizer of `base`'s run (Point-BERT's tokenizer is likewise pretrained
+/// once and frozen). Its data is the one the paper's per-category runs were measured on here: 400 instances of
+/// the category in `datasets/synthetic`, 2 poses each for the tokenizer and 10 for the GNN, 60 epochs.
 pub fn category_config(base: &RunConfig, category: &str) -> RunConfig {
     let mut config = base.clone();
     config.run_dir = format!("checkpoints/{category}");
-    config.tokenizer_data.categories = vec![category.to_string()];
-    config.parts_data.categories = vec![category.to_string()];
+    config.generate.instances = 400;
+    for (data, poses) in [
+        (&mut config.tokenizer_data, 2),
+        (&mut config.parts_data, 10),
+    ] {
+        data.root = "datasets/synthetic".into();
+        data.categories = vec![category.to_string()];
+        data.poses_per_instance = poses;
+        data.sources = None;
+    }
+    config.gnn.num_epochs = 60;
     config.tokenizer_run = Some(base.run_dir.clone());
     config
 }

@@ -17,7 +17,7 @@ use crate::decomposer::{Decomposition, PartCloud};
 use crate::error::Result;
 use crate::graph::JointType;
 
-pub use picture::draw_decomposition;
+pub use picture::{GalleryPanel, draw_decomposition, draw_gallery};
 pub use report::{DecompositionJson, JointJson, PartJson, joints_table};
 pub use rest::{RestJoint, RestObject, rest_pose};
 

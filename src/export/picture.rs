@@ -166,3 +166,74 @@ fn part_centroid(cloud: &PartCloud, label: u32) -> [f64; 3] {
     }
     sum.map(|s| s / n.max(1) as f64)
 }
+
+/// One panel of [`draw_gallery`]: a title over a labeled cloud.
+pub struct GalleryPanel {
+    pub title: String,
+    pub points: Vec<[f32; 3]>,
+    pub labels: Vec<u32>,
+}
+
+/// Writes a PNG of `panels` in rows of `columns`, each cloud seen from the front-left and coloured by part
+/// label: a look at what the model is trained on.
+pub fn draw_gallery(panels: &[GalleryPanel], columns: usize, path: &Path) -> crate::Result<()> {
+    const SIDE: u32 = 240;
+    let err = |e: &dyn std::fmt::Display| Error::Invalid {
+        path: path.to_path_buf(),
+        problem: format!("cannot draw the picture: {e}"),
+    };
+    let columns = columns.max(1);
+    let rows = panels.len().div_ceil(columns).max(1);
+    let text = font_registered();
+    let tmp = temp_png(path);
+    {
+        let size = (columns as u32 * SIDE, rows as u32 * SIDE);
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        // Fronts face −x, so the front-left view looks from −x, −y.
+        let view = View::new(-135.0, 25.0);
+        for (area, panel) in root.split_evenly((rows, columns)).iter().zip(panels) {
+            let n = panel.points.len().max(1) as f64;
+            let centre: [f64; 3] =
+                std::array::from_fn(|a| panel.points.iter().map(|p| p[a] as f64).sum::<f64>() / n);
+            let radius = panel
+                .points
+                .iter()
+                .map(|p| {
+                    (0..3)
+                        .map(|a| (p[a] as f64 - centre[a]).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .fold(1e-9, f64::max);
+            let s = 0.4 * SIDE as f64 / radius;
+            let mut drawn: Vec<(i32, i32, f64, u32)> = panel
+                .points
+                .iter()
+                .zip(&panel.labels)
+                .map(|(p, &l)| {
+                    let (u, v, depth) =
+                        view.project(std::array::from_fn(|a| p[a] as f64 - centre[a]));
+                    let half = SIDE as f64 / 2.0;
+                    ((half + s * u) as i32, (half + 8.0 - s * v) as i32, depth, l)
+                })
+                .collect();
+            drawn.sort_by(|a, b| a.2.total_cmp(&b.2));
+            for (x, y, _, l) in drawn {
+                let colour = PALETTE[l as usize % PALETTE.len()];
+                area.draw(&Circle::new((x, y), 1, colour.filled()))
+                    .map_err(|e| err(&e))?;
+            }
+            if text {
+                area.draw(&Text::new(
+                    panel.title.clone(),
+                    (6, 6),
+                    ("sans-serif", 14).into_font(),
+                ))
+                .map_err(|e| err(&e))?;
+            }
+        }
+        root.present().map_err(|e| err(&e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}

@@ -14,7 +14,7 @@ use super::gnn::{
 };
 use super::learner::finished;
 use super::timings::{StageClock, record};
-use crate::asset::synthetic::{Category, instance_id, write_dataset};
+use crate::asset::synthetic::{Category, is_generated, write_dataset};
 use crate::asset::{load_object, object_dirs};
 use crate::atomic::write_atomic;
 use crate::cloud::{ChamferFloor, chamfer_floor};
@@ -35,10 +35,56 @@ pub const NAMES_FILE: &str = "names.json";
 /// The configuration `train` runs with no arguments; the same text is `configs/default.json`.
 pub const DEFAULT_CONFIG: &str = include_str!("../../configs/default.json");
 
+/// The default run's folder of synthetic objects. Its own, because a source reads every object of its categories
+/// in its root, and the per-category configs write 400 of one category into `datasets/synthetic`.
+pub const DEFAULT_DATA_ROOT: &str = "datasets/default";
+
+/// The default run's GNN epochs: its data has 26 categories, and 40 epochs keep the run within 15 minutes on 2
+/// cores.
+const DEFAULT_GNN_EPOCHS: usize = 40;
+
+/// Poses per object of the default run's part data: the paper's category, StorageFurniture, at 10, every other
+/// category at 4.
+const DEFAULT_CABINET_POSES: usize = 10;
+const DEFAULT_OTHER_POSES: usize = 4;
+
+/// The default run's tokenizer data: one pose of every object of every generator category.
+fn default_tokenizer_data() -> DatasetConfig {
+    DatasetConfig::new()
+        .with_root(DEFAULT_DATA_ROOT.into())
+        .with_categories(Vec::new())
+        .with_poses_per_instance(1)
+        .with_sources(Some(vec![
+            DataSource::new(DEFAULT_DATA_ROOT)
+                .with_categories(Category::ALL.iter().map(|c| c.name().into()).collect())
+                .with_synthetic(true),
+        ]))
+}
+
+/// The default run's part data: the generator's StorageFurniture at 10 poses beside its other 25 categories at 4,
+/// so that the paper's category keeps its weight and the model meets the shapes and trees of real objects.
+fn default_parts_data() -> DatasetConfig {
+    let cabinets = Category::StorageFurniture;
+    let others = Category::ALL.into_iter().filter(|&c| c != cabinets);
+    DatasetConfig::new()
+        .with_root(DEFAULT_DATA_ROOT.into())
+        .with_categories(Vec::new())
+        .with_poses_per_instance(DEFAULT_OTHER_POSES)
+        .with_sources(Some(vec![
+            DataSource::new(DEFAULT_DATA_ROOT)
+                .with_categories(vec![cabinets.name().into()])
+                .with_poses_per_instance(DEFAULT_CABINET_POSES)
+                .with_synthetic(true),
+            DataSource::new(DEFAULT_DATA_ROOT)
+                .with_categories(others.map(|c| c.name().into()).collect())
+                .with_synthetic(true),
+        ]))
+}
+
 #[derive(Config, Debug)]
 pub struct GenerateConfig {
     /// Synthetic instances per category written into the data root (missing ones only).
-    #[config(default = 400)]
+    #[config(default = 60)]
     pub instances: usize,
     #[config(default = 0)]
     pub seed: u64,
@@ -51,9 +97,9 @@ pub struct RunConfig {
     pub run_dir: String,
     #[config(default = "GenerateConfig::new()")]
     pub generate: GenerateConfig,
-    /// The tokenizer's clouds: K poses per training instance (the paper: 10; the default's 2 over 400 instances
-    /// gives more shapes in fewer clouds).
-    #[config(default = "DatasetConfig::new().with_poses_per_instance(2)")]
+    /// The tokenizer's clouds: K poses per training instance (the paper: 10; the default's 1 over 60 instances
+    /// of each category gives more shapes in fewer clouds).
+    #[config(default = "default_tokenizer_data()")]
     pub tokenizer_data: DatasetConfig,
     #[config(default = "TokenizerTrainingConfig::new()")]
     pub tokenizer: TokenizerTrainingConfig,
@@ -63,12 +109,12 @@ pub struct RunConfig {
     pub tokenizer_run: Option<String>,
     /// The samples whose part embeddings ψ are cached for the GNN (the paper: 100 poses per instance; more
     /// instances helped more than more poses of each).
-    #[config(default = "DatasetConfig::new().with_poses_per_instance(10)")]
+    #[config(default = "default_parts_data()")]
     pub parts_data: DatasetConfig,
     #[config(default = "PoolingConfig::new()")]
     pub pooling: PoolingConfig,
     /// The message-passing network; `model.input_dim` must equal the tokenizer's `token_dim`.
-    #[config(default = "GnnTrainingConfig::new()")]
+    #[config(default = "GnnTrainingConfig::new().with_num_epochs(DEFAULT_GNN_EPOCHS)")]
     pub gnn: GnnTrainingConfig,
 }
 
@@ -160,8 +206,8 @@ fn ensure_source(source: &DataSource, generate: &GenerateConfig) -> crate::Resul
     }
     let missing = synthetic
         .iter()
-        .flat_map(|&c| (0..generate.instances).map(move |i| instance_id(c, i, generate.seed)))
-        .filter(|id| !root.join(id).join("mobility.urdf").exists())
+        .flat_map(|&c| (0..generate.instances).map(move |i| (c, i)))
+        .filter(|&(c, i)| !is_generated(root, c, i, generate.seed))
         .count();
     if missing > 0 {
         println!(

@@ -101,6 +101,8 @@ pub fn tiny_run_config(dir: &Path) -> artigraph::train::run::RunConfig {
         .with_oversample(2);
     for data in [&mut c.tokenizer_data, &mut c.parts_data] {
         data.root = dir.join("data").display().to_string();
+        data.categories = vec!["storage_furniture".into()];
+        data.sources = None;
         data.poses_per_instance = 2;
         data.capture = capture.clone();
         data.valid_fraction = 0.2;

@@ -29,6 +29,22 @@ pub fn boxes(parts: &[([f64; 3], [f64; 3])]) -> TriMesh {
     mesh
 }
 
+/// Bumped whenever the generator's output for a given (category, index, seed) changes, so that objects an
+/// earlier version wrote into a data folder are written again rather than kept. 2: objects face −x, as
+/// PartNet-Mobility's do, and the real categories joined the paper's six.
+pub const GENERATOR_VERSION: u32 = 2;
+
+/// Whether `dir` holds a whole object written by this version of the generator: its URDF (written last) and
+/// the `generator_version` of its `meta.json` (none before version 2 wrote one).
+pub fn is_current(dir: &Path) -> bool {
+    let version = || -> Option<u64> {
+        let text = std::fs::read_to_string(dir.join(META_FILE)).ok()?;
+        let meta: serde_json::Value = serde_json::from_str(&text).ok()?;
+        meta.get("generator_version")?.as_u64()
+    };
+    dir.join(URDF_FILE).exists() && version() == Some(u64::from(GENERATOR_VERSION))
+}
+
 #[derive(Debug, Clone)]
 pub struct SyntheticLink {
     pub part_name: String,
@@ -64,6 +80,15 @@ impl Mount {
             anchor,
             axis,
             limits: Some((0.0, upper)),
+        }
+    }
+    /// A hinge without limits (a knob, a cap, a rotor): no state target.
+    pub fn continuous(anchor: [f64; 3], axis: [f64; 3]) -> Self {
+        Self {
+            kind: JointKind::Continuous,
+            anchor,
+            axis,
+            limits: None,
         }
     }
     pub fn fixed(anchor: [f64; 3]) -> Self {
@@ -152,6 +177,25 @@ impl SyntheticObject {
         child
     }
 
+    /// Turns the whole object half a turn about z, so that a front built facing +x faces −x, as
+    /// PartNet-Mobility's objects do once their root joint has turned them z-up (their drawers slide out along
+    /// −x).
+    pub fn face_negative_x(&mut self) {
+        let turn = |v: &mut Vector3<f64>| {
+            v.x = -v.x;
+            v.y = -v.y;
+        };
+        for link in &mut self.links {
+            for p in &mut link.mesh.vertices {
+                turn(&mut p.coords);
+            }
+            turn(&mut link.frame);
+        }
+        for joint in &mut self.joints {
+            turn(&mut joint.axis);
+        }
+    }
+
     pub fn count(&self, kind: JointKind) -> usize {
         self.joints.iter().filter(|j| j.kind == kind).count()
     }
@@ -223,19 +267,20 @@ impl SyntheticObject {
             "model_cat": self.category.map_or(crate::asset::UNKNOWN_CATEGORY, |c| c.meta_name()),
             "anno_id": self.id,
             "source": "artigraph synthetic generator",
+            "generator_version": GENERATOR_VERSION,
             "units": "metres",
         })
         .to_string()
     }
 
     /// Writes `root/<id>/`. The folder is built under a hidden name and renamed into place, so a kill leaves
-    /// either a whole object or none; an existing whole object is kept (generation resumes).
+    /// either a whole object or none; an existing whole object of this generator version is kept (generation
+    /// resumes), and one an earlier version wrote is replaced.
     pub fn write(&self, root: &Path) -> Result<()> {
-        let dir = root.join(&self.id);
-        if dir.join(URDF_FILE).exists() {
+        if is_current(&root.join(&self.id)) {
             return Ok(());
         }
-        self.write_folder(&dir, &self.meta())
+        self.write_folder(&root.join(&self.id), &self.meta())
     }
 
     /// Writes the object into `dir` with `meta` as its `meta.json`, replacing what is there. The folder is
@@ -260,4 +305,51 @@ impl SyntheticObject {
         }
         std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))
     }
+}
+
+/// A round bar or can: `sides` flat faces about an axis along x, y or z (`axis` 0, 1, 2), from `from` to `to`
+/// along it, with radius `r0` at `from` and `r1` at `to` (a taper), centred on `centre`'s other two
+/// coordinates. `caps` closes the start and the end.
+pub fn prism(
+    axis: usize,
+    centre: [f64; 3],
+    span: [f64; 2],
+    radius: [f64; 2],
+    sides: usize,
+    caps: [bool; 2],
+) -> TriMesh {
+    let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+    let sides = sides.max(3);
+    let mut mesh = TriMesh::default();
+    for end in 0..2 {
+        for k in 0..sides {
+            let a = std::f64::consts::TAU * k as f64 / sides as f64;
+            let mut p = centre;
+            p[axis] = span[end];
+            p[u] += radius[end] * a.cos();
+            p[v] += radius[end] * a.sin();
+            mesh.vertices.push(Point3::from(p));
+        }
+    }
+    let n = sides as u32;
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        mesh.triangles.push([k, k1, n + k1]);
+        mesh.triangles.push([k, n + k1, n + k]);
+    }
+    for (end, &cap) in caps.iter().enumerate() {
+        if cap {
+            let mut c = centre;
+            c[axis] = span[end];
+            mesh.vertices.push(Point3::from(c));
+            let hub = mesh.vertices.len() as u32 - 1;
+            let ring = end as u32 * n;
+            for k in 0..n {
+                let (a, b) = (ring + k, ring + (k + 1) % n);
+                mesh.triangles
+                    .push(if end == 0 { [hub, b, a] } else { [hub, a, b] });
+            }
+        }
+    }
+    mesh
 }

@@ -38,7 +38,7 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let upper = rng.random_range(1.3..2.0);
     let door = object.add(
         0,
-        "door",
+        "rotation_door",
         Mount::revolute([lx1, hinge_y, h / 2.0], axis, upper),
         leaf_mesh,
     );

@@ -23,7 +23,7 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
             [t, bridge / 2.0, lens_h / 2.0],
         ),
     ]);
-    let mut object = SyntheticObject::new(id, Category::Eyeglasses, "glasses_frame", frame);
+    let mut object = SyntheticObject::new(id, Category::Eyeglasses, "glasses_body", frame);
     let length = rng.random_range(0.12..0.15);
     let upper = rng.random_range(1.4..1.65);
     // Temples run back (-x) from the frame's ends; folding turns their tips towards the middle.
@@ -38,7 +38,7 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
         );
         object.add(
             0,
-            "temple",
+            "leg",
             Mount::revolute([0.0, y, 0.0], axis, upper),
             temple,
         );

@@ -1,17 +1,24 @@
-//! Synthetic articulated objects in six categories, written in the PartNet-Mobility format so that one loader
-//! reads real and synthetic data. Sizes are in metres; every object is a deterministic function of
+//! Synthetic articulated objects in 26 categories, written in the PartNet-Mobility format so that one loader
+//! reads real and synthetic data: the paper's six, and twenty more after the real categories of
+//! PartNet-Mobility, with their part names and kinematic trees. Sizes are in metres; every object is a deterministic function of
 //! (category, index, seed).
 
+mod appliance;
 mod builder;
+mod container;
 mod door;
 mod eyeglasses;
+mod fixture;
+mod handheld;
 mod laptop;
 mod storage_furniture;
 mod table;
 mod trash_can;
 mod write;
 
-pub use builder::{Mount, SyntheticJoint, SyntheticLink, SyntheticObject, boxes, cuboid};
+pub use builder::{
+    GENERATOR_VERSION, Mount, SyntheticJoint, SyntheticLink, SyntheticObject, boxes, cuboid, prism,
+};
 pub use write::write_dataset;
 
 use rand::SeedableRng;
@@ -19,7 +26,8 @@ use rand::rngs::StdRng;
 
 use crate::graph::{category_key, stable_hash};
 
-/// The categories the generator knows: the paper's Table 1 category and its Table 3 groups.
+/// The categories the generator knows: the paper's Table 1 category and its Table 3 groups first, then the
+/// other categories of PartNet-Mobility's objects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Category {
@@ -29,16 +37,56 @@ pub enum Category {
     Laptop,
     Eyeglasses,
     TrashCan,
+    Microwave,
+    Oven,
+    Refrigerator,
+    Dishwasher,
+    Toaster,
+    Box,
+    Bucket,
+    Bottle,
+    KitchenPot,
+    Suitcase,
+    Knife,
+    Stapler,
+    Scissors,
+    Remote,
+    Keyboard,
+    Camera,
+    Faucet,
+    Window,
+    Switch,
+    Fan,
 }
 
 impl Category {
-    pub const ALL: [Category; 6] = [
+    pub const ALL: [Category; 26] = [
         Category::StorageFurniture,
         Category::Table,
         Category::Door,
         Category::Laptop,
         Category::Eyeglasses,
         Category::TrashCan,
+        Category::Microwave,
+        Category::Oven,
+        Category::Refrigerator,
+        Category::Dishwasher,
+        Category::Toaster,
+        Category::Box,
+        Category::Bucket,
+        Category::Bottle,
+        Category::KitchenPot,
+        Category::Suitcase,
+        Category::Knife,
+        Category::Stapler,
+        Category::Scissors,
+        Category::Remote,
+        Category::Keyboard,
+        Category::Camera,
+        Category::Faucet,
+        Category::Window,
+        Category::Switch,
+        Category::Fan,
     ];
 
     /// The command-line spelling: `storage_furniture`.
@@ -50,6 +98,26 @@ impl Category {
             Category::Laptop => "laptop",
             Category::Eyeglasses => "eyeglasses",
             Category::TrashCan => "trash_can",
+            Category::Microwave => "microwave",
+            Category::Oven => "oven",
+            Category::Refrigerator => "refrigerator",
+            Category::Dishwasher => "dishwasher",
+            Category::Toaster => "toaster",
+            Category::Box => "box",
+            Category::Bucket => "bucket",
+            Category::Bottle => "bottle",
+            Category::KitchenPot => "kitchen_pot",
+            Category::Suitcase => "suitcase",
+            Category::Knife => "knife",
+            Category::Stapler => "stapler",
+            Category::Scissors => "scissors",
+            Category::Remote => "remote",
+            Category::Keyboard => "keyboard",
+            Category::Camera => "camera",
+            Category::Faucet => "faucet",
+            Category::Window => "window",
+            Category::Switch => "switch",
+            Category::Fan => "fan",
         }
     }
 
@@ -62,6 +130,26 @@ impl Category {
             Category::Laptop => "Laptop",
             Category::Eyeglasses => "Eyeglasses",
             Category::TrashCan => "TrashCan",
+            Category::Microwave => "Microwave",
+            Category::Oven => "Oven",
+            Category::Refrigerator => "Refrigerator",
+            Category::Dishwasher => "Dishwasher",
+            Category::Toaster => "Toaster",
+            Category::Box => "Box",
+            Category::Bucket => "Bucket",
+            Category::Bottle => "Bottle",
+            Category::KitchenPot => "KitchenPot",
+            Category::Suitcase => "Suitcase",
+            Category::Knife => "Knife",
+            Category::Stapler => "Stapler",
+            Category::Scissors => "Scissors",
+            Category::Remote => "Remote",
+            Category::Keyboard => "Keyboard",
+            Category::Camera => "Camera",
+            Category::Faucet => "Faucet",
+            Category::Window => "Window",
+            Category::Switch => "Switch",
+            Category::Fan => "Fan",
         }
     }
 
@@ -76,11 +164,31 @@ impl Category {
     pub fn part_names(self) -> &'static [&'static str] {
         match self {
             Category::StorageFurniture => &["furniture_body", "drawer", "rotation_door", "handle"],
-            Category::Table => &["tabletop", "drawer", "handle"],
-            Category::Door => &["door_frame", "door", "handle"],
+            Category::Table => &["furniture_body", "drawer", "handle"],
+            Category::Door => &["door_frame", "rotation_door", "handle"],
             Category::Laptop => &["laptop_base", "screen"],
-            Category::Eyeglasses => &["glasses_frame", "temple"],
+            Category::Eyeglasses => &["glasses_body", "leg"],
             Category::TrashCan => &["trashcan_body", "lid", "drawer"],
+            Category::Microwave => &["microwave_body", "door", "knob", "button", "rotation_tray"],
+            Category::Oven => &["oven_body", "door", "knob", "button", "translation_tray"],
+            Category::Refrigerator => &["refrigerator_body", "door"],
+            Category::Dishwasher => &["dishwasher_body", "rotation_door"],
+            Category::Toaster => &["toaster_body", "slider", "knob"],
+            Category::Box => &["box_body", "rotation_lid"],
+            Category::Bucket => &["bucket_body", "handle"],
+            Category::Bottle => &["bottle_body", "rotation_lid", "translation_lid"],
+            Category::KitchenPot => &["pot_body", "lid"],
+            Category::Suitcase => &["suitcase_body", "rotation_handle"],
+            Category::Knife => &["knife_body", "translation_blade", "rotation_blade"],
+            Category::Stapler => &["stapler_base", "lid", "stapler_body"],
+            Category::Scissors => &["leg"],
+            Category::Remote => &["remote_base", "button"],
+            Category::Keyboard => &["keyboard_base", "key"],
+            Category::Camera => &["camera_body", "lens", "button", "knob"],
+            Category::Faucet => &["faucet_base", "switch", "spout"],
+            Category::Window => &["window_frame", "rotation_window", "translation_window"],
+            Category::Switch => &["switch_frame", "toggle_button"],
+            Category::Fan => &["fan_frame", "rotor"],
         }
     }
 }
@@ -96,7 +204,13 @@ pub fn instance_id(category: Category, index: usize, seed: u64) -> String {
     format!("{}_{seed}_{index:04}", category.name())
 }
 
-/// Instance `index` of `category` for `seed`, in the folder [`instance_id`] names.
+/// Whether `root` holds instance `index` of `category` for `seed` whole, as this generator version writes it.
+pub fn is_generated(root: &std::path::Path, category: Category, index: usize, seed: u64) -> bool {
+    builder::is_current(&root.join(instance_id(category, index, seed)))
+}
+
+/// Instance `index` of `category` for `seed`, in the folder [`instance_id`] names. Each category builds its
+/// object with the front facing +x and z up; the object is then turned to face −x, PartNet-Mobility's way.
 pub fn generate(category: Category, index: usize, seed: u64) -> SyntheticObject {
     let id = instance_id(category, index, seed);
     let mut rng = StdRng::seed_from_u64(stable_hash(&[
@@ -104,14 +218,36 @@ pub fn generate(category: Category, index: usize, seed: u64) -> SyntheticObject 
         category.name().as_bytes(),
         &index.to_le_bytes(),
     ]));
-    match category {
+    let mut object = match category {
         Category::StorageFurniture => storage_furniture::generate(id, &mut rng),
         Category::Table => table::generate(id, &mut rng),
         Category::Door => door::generate(id, &mut rng),
         Category::Laptop => laptop::generate(id, &mut rng),
         Category::Eyeglasses => eyeglasses::generate(id, &mut rng),
         Category::TrashCan => trash_can::generate(id, &mut rng),
-    }
+        Category::Microwave => appliance::microwave(id, &mut rng),
+        Category::Oven => appliance::oven(id, &mut rng),
+        Category::Refrigerator => appliance::refrigerator(id, &mut rng),
+        Category::Dishwasher => appliance::dishwasher(id, &mut rng),
+        Category::Toaster => appliance::toaster(id, &mut rng),
+        Category::Box => container::cardboard_box(id, &mut rng),
+        Category::Bucket => container::bucket(id, &mut rng),
+        Category::Bottle => container::bottle(id, &mut rng),
+        Category::KitchenPot => container::kitchen_pot(id, &mut rng),
+        Category::Suitcase => container::suitcase(id, &mut rng),
+        Category::Knife => handheld::knife(id, &mut rng),
+        Category::Stapler => handheld::stapler(id, &mut rng),
+        Category::Scissors => handheld::scissors(id, &mut rng),
+        Category::Remote => handheld::remote(id, &mut rng),
+        Category::Keyboard => handheld::keyboard(id, &mut rng),
+        Category::Camera => handheld::camera(id, &mut rng),
+        Category::Faucet => fixture::faucet(id, &mut rng),
+        Category::Window => fixture::window(id, &mut rng),
+        Category::Switch => fixture::switch(id, &mut rng),
+        Category::Fan => fixture::fan(id, &mut rng),
+    };
+    object.face_negative_x();
+    object
 }
 
 /// A handle bar: a thin box standing `reach` out of a front face at x = `front`.

@@ -27,7 +27,7 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
     parts.push(([x0, y0, under - apron], [x1, y0 + 0.018, under]));
     parts.push(([x0, y1 - 0.018, under - apron], [x1, y1, under]));
     parts.push(([x0, y0, under - apron], [x0 + 0.018, y1, under]));
-    let mut object = SyntheticObject::new(id, Category::Table, "tabletop", boxes(&parts));
+    let mut object = SyntheticObject::new(id, Category::Table, "furniture_body", boxes(&parts));
     let drawers = rng.random_range(1..=2);
     let dw = w * rng.random_range(0.25..0.4);
     for k in 0..drawers {
