@@ -250,11 +250,34 @@ fn the_real_categories_have_partnet_mobilitys_part_counts_and_trees() {
         assert!(most >= at_least, "{category}: at most {most} parts");
         assert_eq!(deepest, 1, "{category}: every part on the body");
     }
-    // A stapler is a chain: base, magazine (`lid`), arm (`stapler_body`).
+    // A stapler is a chain: base, top arm (`lid`), magazine (`stapler_body`).
     let stapler = generate(Category::Stapler, 0, 4);
     assert_eq!(part_counts(Category::Stapler), (3, 3, 2));
     let names: Vec<&str> = stapler.links.iter().map(|l| l.part_name.as_str()).collect();
     assert_eq!(names, ["stapler_base", "lid", "stapler_body"]);
+    // A chair: the leg carries five casters swivelling about the vertical, each carrying one or two wheels on
+    // a horizontal axle, and the seat rising along the column.
+    assert_eq!(part_counts(Category::Chair), (12, 17, 2));
+    for index in 0..4 {
+        let chair = generate(Category::Chair, index, 4);
+        let named = |link: usize| chair.links[link].part_name.as_str();
+        for joint in &chair.joints {
+            let (kind, parent, vertical) = match named(joint.child) {
+                "caster" => (JointKind::Continuous, "chair_leg", true),
+                "wheel" => (JointKind::Continuous, "caster", false),
+                "seat" => (JointKind::Prismatic, "chair_leg", true),
+                other => panic!("chair {index}: part {other}"),
+            };
+            assert_eq!(joint.kind, kind, "chair {index}");
+            assert_eq!(named(joint.parent), parent, "chair {index}");
+            let up = joint.axis.normalize().z.abs();
+            assert!(
+                if vertical { up > 0.999 } else { up < 1e-9 },
+                "chair {index}: axis {:?}",
+                joint.axis
+            );
+        }
+    }
     for category in [
         Category::Bottle,
         Category::Bucket,

@@ -39,7 +39,7 @@ pub const DEFAULT_CONFIG: &str = include_str!("../../configs/default.json");
 /// in its root, and the per-category configs write 400 of one category into `datasets/synthetic`.
 pub const DEFAULT_DATA_ROOT: &str = "datasets/default";
 
-/// The default run's GNN epochs: its data has 26 categories, and 40 epochs keep the run within 15 minutes on 2
+/// The default run's GNN epochs: its data has 27 categories, and 40 epochs keep the run within 15 minutes on 2
 /// cores.
 const DEFAULT_GNN_EPOCHS: usize = 40;
 
@@ -61,7 +61,7 @@ fn default_tokenizer_data() -> DatasetConfig {
         ]))
 }
 
-/// The default run's part data: the generator's StorageFurniture at 10 poses beside its other 25 categories at 4,
+/// The default run's part data: the generator's StorageFurniture at 10 poses beside its other 26 categories at 4,
 /// so that the paper's category keeps its weight and the model meets the shapes and trees of real objects.
 fn default_parts_data() -> DatasetConfig {
     let cabinets = Category::StorageFurniture;

@@ -45,25 +45,25 @@ pub fn stapler(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let t = rng.random_range(0.008..0.015);
     let base = cuboid([0.0, -w / 2.0, 0.0], [l, w / 2.0, t]);
     let mut object = SyntheticObject::new(id, Category::Stapler, "stapler_base", base);
-    // The magazine (`lid`) and the top arm (`stapler_body`) turn about the same back pin, the arm on the
-    // magazine: a chain base → lid → body.
+    // PartNet-Mobility's staplers mostly hang the magazine (`stapler_body`) from the top arm (`lid`), both on the
+    // same back pin: a chain base → lid → body.
     let pin = [0.0, 0.0, t + 0.01];
-    let lid = boxes(&[
-        ([0.0, -w * 0.3, t + 0.002], [l * 0.9, w * 0.3, t + 0.016]),
-        ([0.0, -w * 0.35, t], [0.015, w * 0.35, t + 0.02]),
-    ]);
-    let lid_i = object.add(
+    let arm = cuboid([0.0, -w * 0.45, t + 0.018], [l * 0.95, w * 0.45, t + 0.032]);
+    let lid = object.add(
         0,
         "lid",
         Mount::revolute(pin, [0.0, -1.0, 0.0], rng.random_range(0.5..1.5)),
-        lid,
-    );
-    let arm = cuboid([0.0, -w * 0.45, t + 0.018], [l * 0.95, w * 0.45, t + 0.032]);
-    object.add(
-        lid_i,
-        "stapler_body",
-        Mount::revolute(pin, [0.0, -1.0, 0.0], rng.random_range(0.4..1.2)),
         arm,
+    );
+    let magazine = boxes(&[
+        ([0.0, -w * 0.3, t + 0.002], [l * 0.9, w * 0.3, t + 0.016]),
+        ([0.0, -w * 0.35, t], [0.015, w * 0.35, t + 0.02]),
+    ]);
+    object.add(
+        lid,
+        "stapler_body",
+        Mount::revolute(pin, [0.0, 1.0, 0.0], rng.random_range(0.3..1.0)),
+        magazine,
     );
     object
 }

@@ -1,10 +1,11 @@
-//! Synthetic articulated objects in 26 categories, written in the PartNet-Mobility format so that one loader
-//! reads real and synthetic data: the paper's six, and twenty more after the real categories of
+//! Synthetic articulated objects in 27 categories, written in the PartNet-Mobility format so that one loader
+//! reads real and synthetic data: the paper's six, and twenty-one more after the real categories of
 //! PartNet-Mobility, with their part names and kinematic trees. Sizes are in metres; every object is a deterministic function of
 //! (category, index, seed).
 
 mod appliance;
 mod builder;
+mod chair;
 mod container;
 mod door;
 mod eyeglasses;
@@ -57,10 +58,11 @@ pub enum Category {
     Window,
     Switch,
     Fan,
+    Chair,
 }
 
 impl Category {
-    pub const ALL: [Category; 26] = [
+    pub const ALL: [Category; 27] = [
         Category::StorageFurniture,
         Category::Table,
         Category::Door,
@@ -87,6 +89,7 @@ impl Category {
         Category::Window,
         Category::Switch,
         Category::Fan,
+        Category::Chair,
     ];
 
     /// The command-line spelling: `storage_furniture`.
@@ -118,6 +121,7 @@ impl Category {
             Category::Window => "window",
             Category::Switch => "switch",
             Category::Fan => "fan",
+            Category::Chair => "chair",
         }
     }
 
@@ -150,6 +154,7 @@ impl Category {
             Category::Window => "Window",
             Category::Switch => "Switch",
             Category::Fan => "Fan",
+            Category::Chair => "Chair",
         }
     }
 
@@ -189,6 +194,7 @@ impl Category {
             Category::Window => &["window_frame", "rotation_window", "translation_window"],
             Category::Switch => &["switch_frame", "toggle_button"],
             Category::Fan => &["fan_frame", "rotor"],
+            Category::Chair => &["chair_leg", "caster", "wheel", "seat"],
         }
     }
 }
@@ -245,6 +251,7 @@ pub fn generate(category: Category, index: usize, seed: u64) -> SyntheticObject 
         Category::Window => fixture::window(id, &mut rng),
         Category::Switch => fixture::switch(id, &mut rng),
         Category::Fan => fixture::fan(id, &mut rng),
+        Category::Chair => chair::generate(id, &mut rng),
     };
     object.face_negative_x();
     object
