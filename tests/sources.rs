@@ -172,3 +172,61 @@ fn train_points_a_named_source_elsewhere_and_refuses_an_unknown_name() {
     let err = String::from_utf8_lossy(&unknown.stderr);
     assert!(err.contains("no data source named `nosuch`"), "{err}");
 }
+
+#[test]
+fn a_train_only_source_trains_and_leaves_the_others_splits_as_they_were() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    // The same category in both folders, as synthetic laptops beside real ones are.
+    write_dataset(&a, &[Category::Laptop], 10, 0).unwrap();
+    write_dataset(&b, &[Category::Laptop], 10, 1).unwrap();
+    let split_of = |splits: &artigraph::graph::SplitDatasets| {
+        let ids = |d: &artigraph::graph::GraphDataset| {
+            let mut ids: Vec<String> = d.samples.iter().map(|s| s.object_id.clone()).collect();
+            ids.sort();
+            ids.dedup();
+            ids
+        };
+        [ids(&splits.train), ids(&splits.valid), ids(&splits.test)]
+    };
+    let alone = split_of(
+        &config(vec![DataSource::new(a.display().to_string())])
+            .build()
+            .unwrap(),
+    );
+    let source_b = DataSource::new(b.display().to_string()).with_train_only(true);
+    let beside = config(vec![
+        DataSource::new(a.display().to_string()),
+        source_b.clone(),
+    ]);
+    let [train, valid, test] = split_of(&beside.build().unwrap());
+    // Folder b's objects are all in training; folder a's valid and test objects are those it has alone.
+    let b_ids: Vec<String> = artigraph::asset::object_dirs(&b)
+        .unwrap()
+        .iter()
+        .map(|d| artigraph::asset::load_object(d).unwrap().id().to_string())
+        .collect();
+    assert_eq!(b_ids.len(), 10);
+    assert!(b_ids.iter().all(|id| train.contains(id)));
+    assert_eq!([&valid, &test], [&alone[1], &alone[2]]);
+    assert!(!test.is_empty());
+    assert_eq!(train.len(), alone[0].len() + 10);
+    // Without the flag, b's objects are drawn into the splits with a's.
+    let drawn = config(vec![
+        DataSource::new(a.display().to_string()),
+        source_b.with_train_only(false),
+    ]);
+    let [_, _, test] = split_of(&drawn.build().unwrap());
+    assert!(test.iter().any(|id| b_ids.contains(id)), "{test:?}");
+
+    // The flag round-trips, and a config without it reads as before.
+    let text = serde_json::to_string(&beside).unwrap();
+    assert!(text.contains("\"train_only\":true"), "{text}");
+    let back: DatasetConfig = serde_json::from_str(&text).unwrap();
+    assert!(back.sources.unwrap()[1].train_only);
+    assert!(
+        !serde_json::to_string(&config(vec![DataSource::new("x")]))
+            .unwrap()
+            .contains("train_only")
+    );
+}

@@ -120,7 +120,7 @@ pub fn evaluate_data(
         .load(poses)?
         .sample(&capture, config.parts_data.seed, &table);
     let samples = GraphDataset {
-        samples: kept.into_iter().flat_map(|(_, s)| s).collect(),
+        samples: kept.into_iter().flat_map(|o| o.samples).collect(),
     };
     let all = encoded(&config, &tokenizer, &samples, device)?;
     let table = Arc::new(table);

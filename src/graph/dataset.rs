@@ -33,6 +33,11 @@ pub struct DataSource {
     /// folder of real objects, which is only read.
     #[serde(default)]
     pub synthetic: bool,
+    /// Whether every object of this source goes to the training split, so that added data (synthetic objects
+    /// beside real ones) leaves the other sources' validation and test objects, and so their metrics, as they
+    /// were. Off by default.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub train_only: bool,
 }
 
 impl DataSource {
@@ -44,6 +49,7 @@ impl DataSource {
             categories: Vec::new(),
             poses_per_instance: None,
             synthetic: false,
+            train_only: false,
         }
     }
     pub fn with_name(self, name: impl Into<String>) -> Self {
@@ -63,6 +69,9 @@ impl DataSource {
     }
     pub fn with_synthetic(self, synthetic: bool) -> Self {
         Self { synthetic, ..self }
+    }
+    pub fn with_train_only(self, train_only: bool) -> Self {
+        Self { train_only, ..self }
     }
 
     /// Loads every object of `root` in the selected categories, sorted by folder name, each with this source's
@@ -88,7 +97,12 @@ impl DataSource {
                 }),
             }
         }
-        Ok(LoadedModels { models, skipped })
+        let train_only = vec![self.train_only; models.len()];
+        Ok(LoadedModels {
+            models,
+            train_only,
+            skipped,
+        })
     }
 }
 
@@ -128,29 +142,41 @@ pub struct DatasetConfig {
     pub sources: Option<Vec<DataSource>>,
 }
 
+/// One object's samples, and whether its source keeps it in training.
+pub struct SampledObject {
+    pub model: SurfaceModel,
+    pub samples: Vec<GraphSample>,
+    pub train_only: bool,
+}
+
 /// The objects of a data config, each with its number of poses, and those that could not be used.
 pub struct LoadedModels {
     pub models: Vec<(SurfaceModel, usize)>,
+    /// Per model: whether its source puts it in the training split whatever the fractions.
+    pub train_only: Vec<bool>,
     pub skipped: Vec<SkippedObject>,
 }
 
 impl LoadedModels {
-    /// Every object's samples, in object order. An object of which some pose gives no sample (a part name the
-    /// table lacks, a capture that fails) joins the skipped ones, named by its folder, with that pose's error.
+    /// Every object's samples, in object order, with whether it is train-only. An object of which some pose
+    /// gives no sample (a part name the table lacks, a capture that fails) joins the skipped ones, named by its
+    /// folder, with that pose's error.
     pub fn sample(
         self,
         capture: &CaptureConfig,
         seed: u64,
         table: &NameTable,
-    ) -> (Vec<(SurfaceModel, Vec<GraphSample>)>, Vec<SkippedObject>) {
+    ) -> (Vec<SampledObject>, Vec<SkippedObject>) {
         let Self {
             models,
+            train_only,
             mut skipped,
         } = self;
         let each: Vec<(&SurfaceModel, usize)> = models.iter().map(|(m, k)| (m, *k)).collect();
         let (samples, failed) = GraphDataset::build_each(&each, capture, seed, table);
         let mut kept = Vec::new();
-        for (((model, _), samples), failure) in models.into_iter().zip(samples).zip(failed) {
+        let each = models.into_iter().zip(train_only).zip(samples).zip(failed);
+        for ((((model, _), train_only), samples), failure) in each {
             match failure {
                 Some(e) => {
                     let source = model.object.source();
@@ -159,7 +185,11 @@ impl LoadedModels {
                         reason: e.to_string(),
                     });
                 }
-                None => kept.push((model, samples)),
+                None => kept.push(SampledObject {
+                    model,
+                    samples,
+                    train_only,
+                }),
             }
         }
         (kept, skipped)
@@ -196,10 +226,11 @@ impl DatasetConfig {
     /// a config that yields no object, is an error.
     pub fn load_sources(&self) -> crate::Result<LoadedModels> {
         let sources = self.effective_sources();
-        let (mut models, mut skipped) = (Vec::new(), Vec::new());
+        let (mut models, mut train_only, mut skipped) = (Vec::new(), Vec::new(), Vec::new());
         for source in &sources {
             let loaded = source.load(self.poses_per_instance)?;
             models.extend(loaded.models);
+            train_only.extend(loaded.train_only);
             skipped.extend(loaded.skipped);
         }
         if models.is_empty() {
@@ -212,7 +243,11 @@ impl DatasetConfig {
                 problem: format!("no usable object in {}", listed.join(", ")),
             });
         }
-        Ok(LoadedModels { models, skipped })
+        Ok(LoadedModels {
+            models,
+            train_only,
+            skipped,
+        })
     }
 
     /// The usable objects of every source, sorted by folder name within each.
@@ -232,7 +267,8 @@ impl DatasetConfig {
 
     /// [`build`](Self::build), and the objects left out: those that do not load, and those of which some pose
     /// gives no sample (a part name the table lacks, a capture that fails). The splits are drawn over the
-    /// objects that remain.
+    /// objects that remain, but for those of train-only sources, which all train and leave the others' splits
+    /// as they would be without them.
     pub fn build_reporting(&self) -> crate::Result<(SplitDatasets, Vec<SkippedObject>)> {
         let table = NameTable::load(std::path::Path::new(&self.name_table))?;
         let (kept, skipped) = self
@@ -240,20 +276,32 @@ impl DatasetConfig {
             .sample(&self.capture, self.seed, &table);
         let instances: Vec<(String, String)> = kept
             .iter()
-            .map(|(m, _)| (m.object.id().to_string(), m.object.category().to_string()))
+            .filter(|o| !o.train_only)
+            .map(|o| {
+                let object = &o.model.object;
+                (object.id().to_string(), object.category().to_string())
+            })
             .collect();
-        let splits = split_instances(
+        let mut drawn = split_instances(
             &instances,
             self.seed,
             self.valid_fraction,
             self.test_fraction,
-        );
+        )
+        .into_iter();
+        let splits: Vec<Split> = kept
+            .iter()
+            .map(|o| match o.train_only {
+                true => Split::Train,
+                false => drawn.next().unwrap_or(Split::Train),
+            })
+            .collect();
         let mut datasets = SplitDatasets {
             train: GraphDataset::default(),
             valid: GraphDataset::default(),
             test: GraphDataset::default(),
         };
-        for ((_, samples), split) in kept.into_iter().zip(splits) {
+        for (SampledObject { samples, .. }, split) in kept.into_iter().zip(splits) {
             let dataset = match split {
                 Split::Train => &mut datasets.train,
                 Split::Valid => &mut datasets.valid,
