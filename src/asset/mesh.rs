@@ -97,6 +97,11 @@ impl TriMesh {
             .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
     }
 
+    /// Appends `other` as it stands, in this mesh's frame.
+    pub fn merge(&mut self, other: &TriMesh) {
+        self.append(other, &Isometry3::identity(), &Vector3::repeat(1.0));
+    }
+
     pub fn triangle(&self, t: usize) -> [Point3<f64>; 3] {
         self.triangles[t].map(|i| self.vertices[i as usize])
     }

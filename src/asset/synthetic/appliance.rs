@@ -105,11 +105,7 @@ fn door(
         ),
     };
     if rng.random_bool(0.7) {
-        mesh.append(
-            &cuboid(bar.0, bar.1),
-            &nalgebra::Isometry3::identity(),
-            &nalgebra::Vector3::repeat(1.0),
-        );
+        mesh.merge(&cuboid(bar.0, bar.1));
     }
     object.add(0, name, Mount::revolute(anchor, axis, upper), mesh);
 }
@@ -121,11 +117,7 @@ pub fn microwave(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let (x0, x1, y0, y1) = (-d / 2.0, d / 2.0, -w / 2.0, w / 2.0);
     let split = y1 - w * rng.random_range(0.2..0.3);
     let mut body = open_front_shell([x0, x1 - T], [y0, y1], h, T);
-    body.append(
-        &cuboid([x1 - T, split, 0.0], [x1, y1, h]),
-        &nalgebra::Isometry3::identity(),
-        &nalgebra::Vector3::repeat(1.0),
-    );
+    body.merge(&cuboid([x1 - T, split, 0.0], [x1, y1, h]));
     let mut object = SyntheticObject::new(id, Category::Microwave, "microwave_body", body);
     let hinge = if rng.random_bool(0.8) { 'l' } else { 'r' };
     door(&mut object, rng, "door", x1, [y0, split, 0.0, h], hinge);
@@ -178,11 +170,7 @@ pub fn oven(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let (x0, x1, y0, y1) = (-d / 2.0, d / 2.0, -w / 2.0, w / 2.0);
     let band = h * rng.random_range(0.12..0.2);
     let mut body = open_front_shell([x0, x1 - T], [y0, y1], h, T);
-    body.append(
-        &cuboid([x1 - T, y0, h - band], [x1, y1, h]),
-        &nalgebra::Isometry3::identity(),
-        &nalgebra::Vector3::repeat(1.0),
-    );
+    body.merge(&cuboid([x1 - T, y0, h - band], [x1, y1, h]));
     let mut object = SyntheticObject::new(id, Category::Oven, "oven_body", body);
     door(&mut object, rng, "door", x1, [y0, y1, 0.0, h - band], 'b');
     let n = rng.random_range(0..=6);
@@ -276,11 +264,7 @@ pub fn dishwasher(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let band = if rng.random_bool(0.5) { h * 0.12 } else { 0.0 };
     let mut body = open_front_shell([x0, x1 - T], [y0, y1], h, T);
     if band > 0.0 {
-        body.append(
-            &cuboid([x1 - T, y0, h - band], [x1, y1, h]),
-            &nalgebra::Isometry3::identity(),
-            &nalgebra::Vector3::repeat(1.0),
-        );
+        body.merge(&cuboid([x1 - T, y0, h - band], [x1, y1, h]));
     }
     let mut object = SyntheticObject::new(id, Category::Dishwasher, "dishwasher_body", body);
     door(

@@ -20,11 +20,7 @@ pub fn cuboid(min: [f64; 3], max: [f64; 3]) -> TriMesh {
 pub fn boxes(parts: &[([f64; 3], [f64; 3])]) -> TriMesh {
     let mut mesh = TriMesh::default();
     for &(min, max) in parts {
-        mesh.append(
-            &cuboid(min, max),
-            &nalgebra::Isometry3::identity(),
-            &Vector3::repeat(1.0),
-        );
+        mesh.merge(&cuboid(min, max));
     }
     mesh
 }

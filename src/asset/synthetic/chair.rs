@@ -26,14 +26,10 @@ pub fn generate(id: String, rng: &mut impl Rng) -> SyntheticObject {
         for step in 1..=6 {
             let r = reach * step as f64 / 6.0;
             let z = hub_z - 0.02 * r / reach;
-            leg.append(
-                &cuboid(
-                    [r * c - 0.025, r * s - 0.025, z - 0.015],
-                    [r * c + 0.025, r * s + 0.025, z + 0.015],
-                ),
-                &nalgebra::Isometry3::identity(),
-                &nalgebra::Vector3::repeat(1.0),
-            );
+            leg.merge(&cuboid(
+                [r * c - 0.025, r * s - 0.025, z - 0.015],
+                [r * c + 0.025, r * s + 0.025, z + 0.015],
+            ));
         }
     }
     let mut object = SyntheticObject::new(id, Category::Chair, "chair_leg", leg);

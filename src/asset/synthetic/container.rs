@@ -130,11 +130,14 @@ pub fn bottle(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let neck_r = r * rng.random_range(0.3..0.6);
     let shoulder = h * rng.random_range(0.65..0.85);
     let mut body = prism(2, [0.0; 3], [0.0, shoulder], [r, r], 14, [true, false]);
-    body.append(
-        &prism(2, [0.0; 3], [shoulder, h], [r, neck_r], 14, [false, false]),
-        &nalgebra::Isometry3::identity(),
-        &nalgebra::Vector3::repeat(1.0),
-    );
+    body.merge(&prism(
+        2,
+        [0.0; 3],
+        [shoulder, h],
+        [r, neck_r],
+        14,
+        [false, false],
+    ));
     let mut object = SyntheticObject::new(id, Category::Bottle, "bottle_body", body);
     let cap_h = rng.random_range(0.015..0.035);
     let cap = prism(
@@ -167,28 +170,20 @@ pub fn kitchen_pot(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let h = rng.random_range(0.06..0.16);
     let mut body = prism(2, [0.0; 3], [0.0, h], [r, r], 18, [true, false]);
     let g = r * 0.25;
-    body.append(
-        &boxes(&[
-            ([-0.015, -r - g, h * 0.7], [0.015, -r, h * 0.8]),
-            ([-0.015, r, h * 0.7], [0.015, r + g, h * 0.8]),
-        ]),
-        &nalgebra::Isometry3::identity(),
-        &nalgebra::Vector3::repeat(1.0),
-    );
+    body.merge(&boxes(&[
+        ([-0.015, -r - g, h * 0.7], [0.015, -r, h * 0.8]),
+        ([-0.015, r, h * 0.7], [0.015, r + g, h * 0.8]),
+    ]));
     let mut object = SyntheticObject::new(id, Category::KitchenPot, "pot_body", body);
     let mut lid = prism(2, [0.0; 3], [h, h + 0.008], [r * 1.03; 2], 18, [true, true]);
-    lid.append(
-        &prism(
-            2,
-            [0.0; 3],
-            [h + 0.008, h + 0.03],
-            [0.012, 0.018],
-            8,
-            [false, true],
-        ),
-        &nalgebra::Isometry3::identity(),
-        &nalgebra::Vector3::repeat(1.0),
-    );
+    lid.merge(&prism(
+        2,
+        [0.0; 3],
+        [h + 0.008, h + 0.03],
+        [0.012, 0.018],
+        8,
+        [false, true],
+    ));
     let travel = rng.random_range(0.05..0.15);
     object.add(
         0,

@@ -9,11 +9,7 @@ pub fn faucet(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let r = rng.random_range(0.015..0.03);
     let reach = rng.random_range(0.08..0.2);
     let mut base = prism(2, [0.0; 3], [0.0, h], [r, r], 12, [true, true]);
-    base.append(
-        &cuboid([-0.04, -0.05, 0.0], [0.04, 0.05, 0.01]),
-        &nalgebra::Isometry3::identity(),
-        &nalgebra::Vector3::repeat(1.0),
-    );
+    base.merge(&cuboid([-0.04, -0.05, 0.0], [0.04, 0.05, 0.01]));
     let spout = boxes(&[
         ([0.0, -r * 0.6, h - r * 1.2], [reach, r * 0.6, h]),
         (
@@ -23,11 +19,7 @@ pub fn faucet(id: String, rng: &mut impl Rng) -> SyntheticObject {
     ]);
     let swivel = rng.random_bool(0.3);
     if !swivel {
-        base.append(
-            &spout,
-            &nalgebra::Isometry3::identity(),
-            &nalgebra::Vector3::repeat(1.0),
-        );
+        base.merge(&spout);
     }
     let mut object = SyntheticObject::new(id, Category::Faucet, "faucet_base", base);
     if swivel {
@@ -123,11 +115,7 @@ pub fn window(id: String, rng: &mut impl Rng) -> SyntheticObject {
                 left,
             );
         } else {
-            object.links[0].mesh.append(
-                &left,
-                &nalgebra::Isometry3::identity(),
-                &nalgebra::Vector3::repeat(1.0),
-            );
+            object.links[0].mesh.merge(&left);
         }
     }
     object
@@ -180,11 +168,10 @@ pub fn fan(id: String, rng: &mut impl Rng) -> SyntheticObject {
         for s in 1..=4 {
             let rr = r * s as f64 / 4.5;
             let (y, z) = (rr * a.cos(), stand + rr * a.sin());
-            rotor.append(
-                &cuboid([-0.003, y - 0.02, z - 0.02], [0.003, y + 0.02, z + 0.02]),
-                &nalgebra::Isometry3::identity(),
-                &nalgebra::Vector3::repeat(1.0),
-            );
+            rotor.merge(&cuboid(
+                [-0.003, y - 0.02, z - 0.02],
+                [0.003, y + 0.02, z + 0.02],
+            ));
         }
     }
     object.add(

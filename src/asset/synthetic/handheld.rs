@@ -181,11 +181,7 @@ pub fn camera(id: String, rng: &mut impl Rng) -> SyntheticObject {
         );
     } else {
         // The lens is part of the body.
-        object.links[0].mesh.append(
-            &lens,
-            &nalgebra::Isometry3::identity(),
-            &nalgebra::Vector3::repeat(1.0),
-        );
+        object.links[0].mesh.merge(&lens);
     }
     let n = rng.random_range(1..=6);
     let area = [-d * 0.3, d * 0.3, w * 0.05, w * 0.45];

@@ -194,11 +194,7 @@ fn attach(
 ) {
     let separate = rng.random_bool(SEPARATE_HANDLE);
     if !separate {
-        mesh.append(
-            &handle,
-            &nalgebra::Isometry3::identity(),
-            &nalgebra::Vector3::repeat(1.0),
-        );
+        mesh.merge(&handle);
     }
     let part = object.add(0, name, mount, mesh);
     if separate {
