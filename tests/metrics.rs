@@ -282,3 +282,26 @@ fn known_errors_give_known_figures() {
     );
     assert!(m.pris_err_cm.is_nan(), "a door has no prismatic joint");
 }
+
+#[test]
+fn a_misread_name_is_counted_as_that_confusion() {
+    let table = common::name_table();
+    let s = sample(Category::Door, 0);
+    let names = &s.node_name_index;
+    // Read the first part as the name of the first part that is named differently.
+    let other = names.iter().position(|&n| n != names[0]).unwrap();
+    let mut p = perfect(&s, &table);
+    let dim = table.dim();
+    p.lang[..dim].copy_from_slice(table.embedding(names[other]));
+    let mut acc = MetricsAccumulator::default();
+    acc.add(&s, &p, &table);
+    let of = names.iter().filter(|&&n| n == names[0]).count();
+    assert!((acc.summary().lang_acc - (1.0 - 1.0 / names.len() as f64)).abs() < 1e-9);
+    let confusions = acc.name_confusions(&table);
+    assert_eq!(confusions.len(), 1, "{confusions:?}");
+    let c = &confusions[0];
+    assert_eq!(c.category, s.category);
+    assert_eq!(c.truth, table.names()[names[0]]);
+    assert_eq!(c.read_as, table.names()[names[other]]);
+    assert_eq!((c.parts, c.of), (1, of));
+}

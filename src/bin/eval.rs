@@ -8,9 +8,9 @@ use anyhow::Result;
 use artigraph::atomic::write_atomic;
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use artigraph::eval::evaluate::{
-    ablation_iterations, evaluate_data, evaluate_run, evaluate_run_heading,
+    ablation_iterations, evaluate_data, evaluate_run_heading, evaluate_run_names,
 };
-use artigraph::eval::report::{rows_json, table1_markdown};
+use artigraph::eval::report::{confusions_markdown, rows_json, table1_markdown};
 use artigraph::eval::table3::{Table3Config, ablation_categories, table3_markdown};
 use artigraph::train::run::RunConfig;
 use clap::{Parser, ValueEnum};
@@ -85,6 +85,9 @@ fn main() -> Result<()> {
     on_pool(None, || run(args))
 }
 
+/// Rows of the misread-names table under a run's figures.
+const MISREAD_SHOWN: usize = 15;
+
 fn run(args: Args) -> Result<()> {
     let device = args.device.device();
     let base = || -> Result<RunConfig> {
@@ -127,6 +130,7 @@ fn run(args: Args) -> Result<()> {
                 let turned = args.yaw == Some(Yaw::Random);
                 let result = evaluate_data(&args.run, data, args.poses, turned, &device)?;
                 let mut md = table1_markdown("data", &result.rows);
+                md.push_str(&confusions_markdown(&result.confusions, MISREAD_SHOWN));
                 if !result.skipped.is_empty() {
                     md.push_str(&format!("\nskipped {} objects:\n", result.skipped.len()));
                     for s in &result.skipped {
@@ -136,8 +140,13 @@ fn run(args: Args) -> Result<()> {
                 (rows_json(&result.rows), md, args.run.join("eval-data.md"))
             }
             None => {
+                let mut confusions = Vec::new();
                 let (row, file) = match args.yaw {
-                    None => (evaluate_run(&args.run, &device)?, "eval.md"),
+                    None => {
+                        let (row, misread) = evaluate_run_names(&args.run, &device)?;
+                        confusions = misread;
+                        (row, "eval.md")
+                    }
                     Some(yaw) => {
                         let turned = yaw == Yaw::Random;
                         let row = evaluate_run_heading(&args.run, turned, &device)?;
@@ -151,7 +160,8 @@ fn run(args: Args) -> Result<()> {
                         )
                     }
                 };
-                let md = table1_markdown("run", std::slice::from_ref(&row));
+                let mut md = table1_markdown("run", std::slice::from_ref(&row));
+                md.push_str(&confusions_markdown(&confusions, MISREAD_SHOWN));
                 (rows_json(&[row]), md, args.run.join(file))
             }
         },

@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use burn::prelude::*;
 
+use super::metrics::NameConfusion;
 use super::prepared::{gnn_for_iterations, prepare};
 use super::report::ReportRow;
 use crate::asset::object_dirs;
@@ -13,7 +14,7 @@ use crate::graph::{DataSource, GraphDataset, distinct_objects};
 use crate::model::dvae::DiscreteVae;
 use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
-use crate::train::gnn::{PartDataset, evaluate_gnn};
+use crate::train::gnn::{PartDataset, accumulate_gnn, evaluate_gnn};
 use crate::train::run::{
     RunConfig, TrainedRun, category_metrics, ensure_gnn_in, ensure_part_embeddings, features_of,
 };
@@ -26,23 +27,34 @@ pub struct DataEvaluation {
     /// All objects together, then one row per category.
     pub rows: Vec<ReportRow>,
     pub skipped: Vec<SkippedObject>,
+    /// All objects' misread part names, the most frequent first.
+    pub confusions: Vec<NameConfusion>,
 }
 
 /// The run's test-split metrics (what `train` wrote to `metrics.json`), recomputed from its checkpoints.
 pub fn evaluate_run(run_dir: &Path, device: &Device) -> crate::Result<ReportRow> {
+    Ok(evaluate_run_names(run_dir, device)?.0)
+}
+
+/// [`evaluate_run`] with the test split's misread part names, the most frequent first.
+pub fn evaluate_run_names(
+    run_dir: &Path,
+    device: &Device,
+) -> crate::Result<(ReportRow, Vec<NameConfusion>)> {
     let run = TrainedRun::load(run_dir, device)?;
     let config = &run.config;
     let parts = ensure_part_embeddings(config, &run.tokenizer, device)?;
     let features = features_of(config, &config.gnn)?;
     let test = PartDataset::new(&parts.splits.test, &parts.test, features);
-    let metrics = evaluate_gnn(&run.gnn, &test, Arc::new(run.names), device);
-    Ok(ReportRow {
+    let acc = accumulate_gnn(&run.gnn, &test, Arc::new(run.names.clone()), device);
+    let row = ReportRow {
         label: format!("{} (test split)", run_dir.display()),
         group: None,
         objects: count_objects(&parts.splits.test),
         samples: test.items.len(),
-        metrics,
-    })
+        metrics: acc.summary(),
+    };
+    Ok((row, acc.name_confusions(&run.names)))
 }
 
 /// [`evaluate_run`] with every test cloud at the objects' own heading (`turned` false) or turned by a random
@@ -124,19 +136,25 @@ pub fn evaluate_data(
     };
     let all = encoded(&config, &tokenizer, &samples, device)?;
     let table = Arc::new(table);
+    let acc = accumulate_gnn(&gnn, &all, table.clone(), device);
+    let confusions = acc.name_confusions(&table);
     let mut rows = vec![ReportRow {
         label: format!("all ({})", data.display()),
         group: None,
         objects: count_objects(&samples),
         samples: all.items.len(),
-        metrics: evaluate_gnn(&gnn, &all, table.clone(), device),
+        metrics: acc.summary(),
     }];
     rows.extend(
         category_metrics(&gnn, &all, table, device)
             .into_iter()
             .map(ReportRow::from),
     );
-    Ok(DataEvaluation { rows, skipped })
+    Ok(DataEvaluation {
+        rows,
+        skipped,
+        confusions,
+    })
 }
 
 /// The paper's Table 1: the GNN with T = each of `iterations`, all on the run's one tokenizer and cached ψ. A

@@ -1,6 +1,8 @@
 //! The paper's metrics, defined once: lang acc, conf acc, type acc, rev err (degrees), pris err (cm), plus
 //! edge_f1 and tree_acc on the joints decoded as a maximum spanning arborescence.
 
+use std::collections::BTreeMap;
+
 use super::arborescence::decode_parents;
 use crate::cloud::{
     hinge_pivot, joint_axis_candidates, nearest_direction, part_directions, points_by_part,
@@ -115,6 +117,19 @@ pub struct MetricsAccumulator {
     /// True positives, false positives, false negatives of decoded joints.
     edges: (usize, usize, usize),
     trees: (usize, usize),
+    /// Parts counted by (category, true name row, read name row), for [`name_confusions`](Self::name_confusions).
+    names: BTreeMap<(String, usize, usize), usize>,
+}
+
+/// One way a part name was misread: parts of `category` named `truth` that lang acc read as `read_as`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NameConfusion {
+    pub category: String,
+    pub truth: String,
+    pub read_as: String,
+    /// Parts so misread, out of `of` parts of that category with that name.
+    pub parts: usize,
+    pub of: usize,
 }
 
 /// The figures of the paper's Table 1, plus edge F1 and exact-tree accuracy.
@@ -167,6 +182,10 @@ impl MetricsAccumulator {
             let (nearest, _) = table.nearest_among(x, Some(&candidates));
             self.lang.0 += usize::from(nearest == truth);
             self.lang.1 += 1;
+            *self
+                .names
+                .entry((sample.category.clone(), truth, nearest))
+                .or_default() += 1;
         }
         // conf acc over every ordered pair of real parts, at 0.5.
         for (e, target) in sample.edges.iter().enumerate() {
@@ -231,6 +250,30 @@ impl MetricsAccumulator {
         self.edges.2 += fn_;
         self.trees.0 += usize::from(fp == 0 && fn_ == 0);
         self.trees.1 += 1;
+    }
+
+    /// Every misreading lang acc counted, the most frequent first (ties by category and names), so that a
+    /// shortfall in names can be traced to the parts that cause it.
+    pub fn name_confusions(&self, table: &NameTable) -> Vec<NameConfusion> {
+        let mut totals: BTreeMap<(&str, usize), usize> = BTreeMap::new();
+        for ((category, truth, _), &n) in &self.names {
+            *totals.entry((category, *truth)).or_default() += n;
+        }
+        let name = |row: usize| table.names().get(row).cloned().unwrap_or_default();
+        let mut confusions: Vec<NameConfusion> = self
+            .names
+            .iter()
+            .filter(|((_, truth, read), _)| truth != read)
+            .map(|((category, truth, read), &parts)| NameConfusion {
+                category: category.clone(),
+                truth: name(*truth),
+                read_as: name(*read),
+                parts,
+                of: totals[&(category.as_str(), *truth)],
+            })
+            .collect();
+        confusions.sort_by_key(|c| std::cmp::Reverse(c.parts));
+        confusions
     }
 
     /// The figures; a figure with nothing to count (no revolute joint, say) is NaN.

@@ -83,6 +83,25 @@ pub fn rows_json(rows: &[ReportRow]) -> String {
     serde_json::to_string_pretty(rows).unwrap_or_default()
 }
 
+/// The `limit` most frequent misread part names as a Markdown table, or nothing when every name was read right.
+pub fn confusions_markdown(confusions: &[super::metrics::NameConfusion], limit: usize) -> String {
+    if confusions.is_empty() {
+        return String::new();
+    }
+    let mut out = format!(
+        "\nmost misread part names ({} of {} ways shown):\n\n| category | part | read as | parts |\n|---|---|---|---|\n",
+        confusions.len().min(limit),
+        confusions.len()
+    );
+    for c in confusions.iter().take(limit) {
+        out.push_str(&format!(
+            "| {} | {} | {} | {} of {} |\n",
+            c.category, c.truth, c.read_as, c.parts, c.of
+        ));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
