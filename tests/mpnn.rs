@@ -3,7 +3,9 @@
 use artigraph::device::DeviceChoice;
 use artigraph::model::edge_update::EdgeUpdateConfig;
 use artigraph::model::gine::GineConvConfig;
-use artigraph::model::loss::{AxisTargets, LossTargets, LossWeights, decomposition_loss};
+use artigraph::model::loss::{
+    AxisTargets, LossTargets, LossWeights, NameTargets, decomposition_loss,
+};
 use burn::prelude::*;
 
 fn device() -> Device {
@@ -39,6 +41,7 @@ fn targets() -> LossTargets {
         state: t1(&[0.5, 0.0]),
         state_mask: t1(&[1.0, 0.0]),
         joint_axis: None,
+        names: None,
     }
 }
 
@@ -288,6 +291,7 @@ fn a_tiny_decomposer_overfits_two_graphs() {
             pivot_mask: f1(vec![0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
             span: f1(vec![0.4, 1.5, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0]),
         }),
+        names: None,
     };
     let mut model = MpnnConfig::new()
         .with_input_dim(8)
@@ -311,4 +315,36 @@ fn a_tiny_decomposer_overfits_two_graphs() {
     }
     let last = loss_of(&model).total.into_scalar::<f32>();
     assert!(last < 0.25 * first && last < 0.5, "loss {first} -> {last}");
+}
+
+#[test]
+fn the_name_term_is_the_cross_entropy_over_the_objects_distinct_names() {
+    // Graph 0: parts named 0, 1, 1 (targets x and y); graph 1: one part named 0.
+    let r = std::f32::consts::FRAC_1_SQRT_2;
+    let names = NameTargets {
+        graph: ints(&[0, 0, 0, 1]),
+        name: ints(&[0, 1, 1, 0]),
+    };
+    let targets = LossTargets {
+        lang: t2(&[1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0], 2),
+        names: Some(names),
+        ..targets()
+    };
+    // Part 1 sits halfway between its object's two names; graph 1's part points away from its only name.
+    let lang = t2(&[1.0, 0.0, r, r, 0.0, 1.0, 0.0, 1.0], 2);
+    let weights = LossWeights::new()
+        .with_names(Some(1.0))
+        .with_name_temperature(Some(1.0));
+    let chi = || chi([0.0; 5]);
+    let with = decomposition_loss(lang.clone(), chi(), None, &targets, &weights);
+    // Parts 0 and 2: e / (e + 1), the second name counted once though two parts carry it; part 1: 1 / 2;
+    // part 3: 1, the only name of its object.
+    let e = std::f64::consts::E;
+    let expected = (2.0 * (1.0 + 1.0 / e).ln() + 2f64.ln()) / 4.0;
+    let names = scalar(with.names.clone()) as f64;
+    assert!((names - expected).abs() < 1e-5, "{names} vs {expected}");
+    let without = decomposition_loss(lang, chi(), None, &targets, &LossWeights::new());
+    assert_eq!(scalar(without.names), 0.0);
+    let gap = scalar(with.total) - scalar(without.total);
+    assert!((gap as f64 - expected).abs() < 1e-5, "{gap}");
 }

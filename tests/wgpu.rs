@@ -126,6 +126,7 @@ fn gnn_curve(model: &Mpnn, device: &Device) -> Vec<f32> {
         state: f1([0.3, 0.8, 0., 0., 0., 0., 0.1, 0.]),
         state_mask: f1([1., 1., 0., 0., 0., 0., 1., 0.]),
         joint_axis: None,
+        names: None,
     };
     let weights = LossWeights::new();
     let mut optim = adam_optimizer(&AdamConfig::new());

@@ -28,7 +28,18 @@ pub struct LossWeights {
     pub pivot: Option<f64>,
     #[config(default = "Some(1.0)")]
     pub span: Option<f64>,
+    /// Beyond the paper: the cross-entropy of each part's own name among its object's names, over cosines
+    /// divided by `name_temperature`. L_lang pulls the embedding towards its name; this term pushes it away from
+    /// the object's other names, which is what lang acc asks. `null` or 0 leaves it out (the paper's loss).
+    #[config(default = "None")]
+    pub names: Option<f64>,
+    /// `null` reads as [`NAME_TEMPERATURE`].
+    #[config(default = "None")]
+    pub name_temperature: Option<f64>,
 }
+
+/// The name term's temperature when a config gives none: cosines of ±1 become logits of ±10.
+pub const NAME_TEMPERATURE: f64 = 0.1;
 
 impl LossWeights {
     /// The axis, pivot and span weights, 0 where left out.
@@ -54,6 +65,17 @@ pub struct LossTargets {
     pub state_mask: Tensor<1>,
     /// The joint axis head's targets, when the model has the head.
     pub joint_axis: Option<AxisTargets>,
+    /// Each node's graph and name row, which the name term reads; `None` leaves that term out.
+    pub names: Option<NameTargets>,
+}
+
+/// What the name term reads: which nodes share an object, and which share a name.
+#[derive(Debug, Clone)]
+pub struct NameTargets {
+    /// [num_nodes]: the graph of each node.
+    pub graph: Tensor<1, Int>,
+    /// [num_nodes]: each node's row in the name table.
+    pub name: Tensor<1, Int>,
 }
 
 /// What the joint axis head is trained on; the axis is masked by `type_mask` and the span by `state_mask`.
@@ -81,6 +103,8 @@ pub struct DecompositionLoss {
     pub axis: Tensor<1>,
     pub pivot: Tensor<1>,
     pub span: Tensor<1>,
+    /// The name term; zero when it is left out.
+    pub names: Tensor<1>,
 }
 
 /// Σ mask · values / max(Σ mask, 1).
@@ -100,6 +124,16 @@ pub fn decomposition_loss(
     weights: &LossWeights,
 ) -> DecompositionLoss {
     let [num_edges, _] = chi.dims();
+    let name_weight = weights.names.unwrap_or(0.0);
+    let l_names = match &targets.names {
+        Some(names) if name_weight != 0.0 => Some(name_term(
+            lang.clone(),
+            targets.lang.clone(),
+            names,
+            weights.name_temperature.unwrap_or(NAME_TEMPERATURE),
+        )),
+        _ => None,
+    };
     // L_lang: the mean over parts of the Euclidean distance to the name embedding.
     let l_lang = (lang - targets.lang.clone())
         .powi_scalar(2)
@@ -145,6 +179,13 @@ pub fn decomposition_loss(
         }
     }
     let [axis, pivot, span] = terms;
+    let names = match l_names {
+        Some(term) => {
+            total = total + term.clone() * name_weight;
+            term
+        }
+        None => l_state.zeros_like(),
+    };
     DecompositionLoss {
         total,
         lang: l_lang,
@@ -154,7 +195,43 @@ pub fn decomposition_loss(
         axis,
         pivot,
         span,
+        names,
     }
+}
+
+/// −log p(own name) with p a softmax over the cosines of a part's embedding to its object's distinct names,
+/// each divided by `temperature`. A name that `k` parts share is one candidate: its column carries −log k, so
+/// that the k copies sum to one.
+///
+/// # Shapes
+/// `lang`, `target`: [num_nodes, name_dim].
+fn name_term(
+    lang: Tensor<2>,
+    target: Tensor<2>,
+    names: &NameTargets,
+    temperature: f64,
+) -> Tensor<1> {
+    let [n, _] = lang.dims();
+    let unit = |x: Tensor<2>| {
+        let norm = x.clone().powi_scalar(2).sum_dim(1).sqrt().clamp_min(1e-12);
+        x / norm
+    };
+    let cosine = unit(lang).matmul(unit(target).transpose()); // [n, n]
+    let pairs = |v: &Tensor<1, Int>| {
+        let rows = v.clone().unsqueeze_dim::<2>(1).expand([n, n]);
+        let cols = v.clone().unsqueeze_dim::<2>(0).expand([n, n]);
+        rows.equal(cols)
+    };
+    let same_graph = pairs(&names.graph);
+    let same_name = same_graph.clone().bool_and(pairs(&names.name));
+    // Copies of each column's name in its object: at least 1 (the node itself).
+    let copies = same_name.float().sum_dim(0); // [1, n]
+    let log_copies = copies.log();
+    let logits = (cosine / temperature - log_copies.clone()).mask_fill(same_graph.bool_not(), -1e9);
+    // A node's own column is one copy of its name; the k copies together weigh k times that column.
+    let diagonal = Tensor::<1, Int>::arange(0..n as i64, &logits.device()).reshape([n, 1]);
+    let own = log_softmax(logits, 1).gather(1, diagonal) + log_copies.reshape([n, 1]);
+    own.neg().mean()
 }
 
 /// The axis head's three terms: 1 − |cos| over typed joints, the pivot's distance to the true axis line over

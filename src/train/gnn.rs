@@ -31,7 +31,9 @@ use crate::eval::metrics::{
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::joint_axis::JOINT_AXIS_DIM;
-use crate::model::loss::{AxisTargets, LossTargets, LossWeights, decomposition_loss};
+use crate::model::loss::{
+    AxisTargets, LossTargets, LossWeights, NAME_TEMPERATURE, NameTargets, decomposition_loss,
+};
 use crate::model::mpnn::{Mpnn, MpnnConfig};
 
 #[derive(Config, Debug)]
@@ -283,6 +285,10 @@ scalar_input!(
     /// The joint axis head's pivot-to-axis distance of a batch, in cloud units (0 without the head).
     PivotLoss
 );
+scalar_input!(
+    /// The name term of a batch (0 when it is left out).
+    NamesLoss
+);
 
 pub struct GnnStepOutput {
     pub loss: Tensor<1>,
@@ -292,6 +298,7 @@ pub struct GnnStepOutput {
     pub state: Tensor<1>,
     pub axis: Tensor<1>,
     pub pivot: Tensor<1>,
+    pub names: Tensor<1>,
     pub graphs: usize,
     pub figures: BatchFigures,
 }
@@ -307,6 +314,7 @@ impl ItemLazy for GnnStepOutput {
             state: self.state.without_autodiff(),
             axis: self.axis.without_autodiff(),
             pivot: self.pivot.without_autodiff(),
+            names: self.names.without_autodiff(),
             graphs: self.graphs,
             figures: BatchFigures {
                 lang_acc: plain(self.figures.lang_acc),
@@ -364,6 +372,7 @@ adapt_term!(TypeLoss, joint_type);
 adapt_term!(StateLoss, state);
 adapt_term!(AxisLoss, axis);
 adapt_term!(PivotLoss, pivot);
+adapt_term!(NamesLoss, names);
 
 /// The loss's targets from a batch.
 pub fn loss_targets(batch: &GraphBatch) -> LossTargets {
@@ -380,6 +389,10 @@ pub fn loss_targets(batch: &GraphBatch) -> LossTargets {
             pivot_mask: batch.pivot_mask.clone(),
             span: batch.span_target.clone(),
         }),
+        names: Some(NameTargets {
+            graph: batch.batch.clone(),
+            name: batch.name_index.clone(),
+        }),
     }
 }
 
@@ -391,6 +404,9 @@ pub struct GnnModel {
     /// The axis, pivot and span weights; skipped, so records written before the head still load.
     #[module(skip)]
     axis_weights: [f64; 3],
+    /// The name term's weight (0: left out) and temperature.
+    #[module(skip)]
+    name_weights: [f64; 2],
 }
 
 impl GnnModel {
@@ -404,6 +420,10 @@ impl GnnModel {
                 weights.state,
             ],
             axis_weights: weights.axis_terms(),
+            name_weights: [
+                weights.names.unwrap_or(0.0),
+                weights.name_temperature.unwrap_or(NAME_TEMPERATURE),
+            ],
         }
     }
 
@@ -415,6 +435,7 @@ impl GnnModel {
         );
         let [lang, conf, joint_type, state] = self.weights;
         let [axis, pivot, span] = self.axis_weights;
+        let [names, name_temperature] = self.name_weights;
         let weights = LossWeights::new()
             .with_lang(lang)
             .with_conf(conf)
@@ -422,7 +443,9 @@ impl GnnModel {
             .with_state(state)
             .with_axis(Some(axis))
             .with_pivot(Some(pivot))
-            .with_span(Some(span));
+            .with_span(Some(span))
+            .with_names(Some(names))
+            .with_name_temperature(Some(name_temperature));
         let figures = batch_figures(out.lang.clone(), out.chi.clone(), &batch.graph);
         let loss = decomposition_loss(
             out.lang,
@@ -439,6 +462,7 @@ impl GnnModel {
             state: loss.state,
             axis: loss.axis,
             pivot: loss.pivot,
+            names: loss.names,
             graphs: batch.graph.num_graphs,
             figures,
         }
@@ -516,6 +540,7 @@ pub fn train_gnn(
         .metrics((
             ScalarMetric::<AxisLoss>::new("L_axis", 1.0, false),
             ScalarMetric::<PivotLoss>::new("L_pivot", 1.0, false),
+            ScalarMetric::<NamesLoss>::new("L_names", 1.0, false),
         ))
         .num_epochs(config.num_epochs)
         .summary();
@@ -574,6 +599,16 @@ pub fn evaluate_gnn(
     table: Arc<NameTable>,
     device: &Device,
 ) -> DecompositionMetrics {
+    accumulate_gnn(model, data, table, device).summary()
+}
+
+/// [`evaluate_gnn`]'s counts, before they become figures: what [`MetricsAccumulator::name_confusions`] reads.
+pub fn accumulate_gnn(
+    model: &GnnModel,
+    data: &PartDataset,
+    table: Arc<NameTable>,
+    device: &Device,
+) -> MetricsAccumulator {
     let batcher = DecomposerBatcher::new(table.clone(), model_input_dim(data));
     let mut acc = MetricsAccumulator::default();
     for chunk in data.items.chunks(32) {
@@ -637,7 +672,7 @@ pub fn evaluate_gnn(
             edge += e;
         }
     }
-    acc.summary()
+    acc
 }
 
 fn model_input_dim(data: &PartDataset) -> usize {
