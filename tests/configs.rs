@@ -35,6 +35,7 @@ fn the_paper_configs_have_the_authors_sizes() {
     }
     assert_eq!(config("paper.json").parts_data.poses_per_instance, 100);
     // The paper's sizes on partnet.json's real objects: its data and heads, with the paper's model and poses.
+    // partnet.json's train-only synthetic objects are left out there: that file's cost was measured without.
     let (real, partnet, paper) = (
         config("paper_partnet.json"),
         config("partnet.json"),
@@ -45,7 +46,14 @@ fn the_paper_configs_have_the_authors_sizes() {
         (&real.tokenizer_data, &partnet.tokenizer_data),
         (&real.parts_data, &partnet.parts_data),
     ] {
-        assert_eq!(a.sources, b.sources);
+        let real_sources = |d: &artigraph::graph::DatasetConfig| {
+            let sources = d.sources.clone().unwrap_or_default();
+            sources
+                .into_iter()
+                .filter(|s| !s.train_only)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(a.sources, Some(real_sources(b)));
         assert_eq!(a.capture.to_string(), b.capture.to_string());
     }
     assert_eq!(

@@ -57,14 +57,18 @@ fn a_multi_source_config_round_trips() {
     assert_eq!(sources[0].root, single.root);
     assert!(sources[0].synthetic);
 
-    // The shipped partnet config reads every real object, beside nothing synthetic.
+    // The shipped partnet config reads every real object; the GNN's data adds synthetic objects for training
+    // only, so the real objects' validation and test splits are theirs alone.
     let partnet =
         RunConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/partnet.json"))
             .unwrap();
     for data in [&partnet.tokenizer_data, &partnet.parts_data] {
         let sources = data.effective_sources();
         assert!(sources.iter().any(|s| s.name == "partnet" && !s.synthetic));
+        assert!(sources.iter().all(|s| s.synthetic == s.train_only));
     }
+    let added = partnet.parts_data.effective_sources();
+    assert!(added.iter().any(|s| s.synthetic && s.train_only));
 }
 
 #[test]
