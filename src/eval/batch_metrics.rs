@@ -5,6 +5,7 @@ use burn::prelude::*;
 
 use crate::graph::GraphBatch;
 use crate::model::edge_update::{CONF, STATE, TYPE};
+use crate::model::loss::{equal_pairs, unit_rows};
 
 /// Each figure of a batch ([1]) and how many items it averages over.
 #[derive(Debug, Clone)]
@@ -26,15 +27,9 @@ pub fn batch_figures(lang: Tensor<2>, chi: Tensor<2>, graph: &GraphBatch) -> Bat
 
     // lang acc: the nearest (cosine) of the graph's own names.
     let n = c.nodes;
-    let unit = |x: Tensor<2>| {
-        let norm = x.clone().powi_scalar(2).sum_dim(1).sqrt().clamp_min(1e-12);
-        x / norm
-    };
-    let sim = unit(lang).matmul(unit(graph.lang_target.clone()).transpose()); // [n, n]
-    let rows = graph.batch.clone().unsqueeze_dim::<2>(1).expand([n, n]);
-    let cols = graph.batch.clone().unsqueeze_dim::<2>(0).expand([n, n]);
+    let sim = unit_rows(lang).matmul(unit_rows(graph.lang_target.clone()).transpose()); // [n, n]
     let nearest = sim
-        .mask_fill(rows.not_equal(cols), -2.0)
+        .mask_fill(equal_pairs(&graph.batch).bool_not(), -2.0)
         .argmax(1)
         .reshape([n]);
     let named = graph.name_index.clone().select(0, nearest);

@@ -199,6 +199,21 @@ pub fn decomposition_loss(
     }
 }
 
+/// Each row scaled to unit length (a zero row stays zero).
+pub fn unit_rows(x: Tensor<2>) -> Tensor<2> {
+    let norm = x.clone().powi_scalar(2).sum_dim(1).sqrt().clamp_min(1e-12);
+    x / norm
+}
+
+/// [n, n]: whether entries i and j of `v` ([n]) are equal; with the batch's node-to-graph map, which nodes share
+/// an object.
+pub fn equal_pairs(v: &Tensor<1, Int>) -> Tensor<2, Bool> {
+    let [n] = v.dims();
+    let rows = v.clone().unsqueeze_dim::<2>(1).expand([n, n]);
+    let cols = v.clone().unsqueeze_dim::<2>(0).expand([n, n]);
+    rows.equal(cols)
+}
+
 /// −log p(own name) with p a softmax over the cosines of a part's embedding to its object's distinct names,
 /// each divided by `temperature`. A name that `k` parts share is one candidate: its column carries −log k, so
 /// that the k copies sum to one.
@@ -212,18 +227,9 @@ fn name_term(
     temperature: f64,
 ) -> Tensor<1> {
     let [n, _] = lang.dims();
-    let unit = |x: Tensor<2>| {
-        let norm = x.clone().powi_scalar(2).sum_dim(1).sqrt().clamp_min(1e-12);
-        x / norm
-    };
-    let cosine = unit(lang).matmul(unit(target).transpose()); // [n, n]
-    let pairs = |v: &Tensor<1, Int>| {
-        let rows = v.clone().unsqueeze_dim::<2>(1).expand([n, n]);
-        let cols = v.clone().unsqueeze_dim::<2>(0).expand([n, n]);
-        rows.equal(cols)
-    };
-    let same_graph = pairs(&names.graph);
-    let same_name = same_graph.clone().bool_and(pairs(&names.name));
+    let cosine = unit_rows(lang).matmul(unit_rows(target).transpose()); // [n, n]
+    let same_graph = equal_pairs(&names.graph);
+    let same_name = same_graph.clone().bool_and(equal_pairs(&names.name));
     // Copies of each column's name in its object: at least 1 (the node itself).
     let copies = same_name.float().sum_dim(0); // [1, n]
     let log_copies = copies.log();
