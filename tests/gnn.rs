@@ -12,7 +12,7 @@ use artigraph::model::mpnn::MpnnConfig;
 use artigraph::train::gnn::{
     Features, GnnTrainingConfig, PartDataset, PartSample, evaluate_gnn, load_gnn, train_gnn,
 };
-use artigraph::train::learner::latest_checkpoint;
+use artigraph::train::learner::{earlier_checkpoint_dir, latest_checkpoint};
 
 fn parts(count: usize, dim: usize) -> PartDataset {
     let dir = tempfile::tempdir().unwrap();
@@ -133,6 +133,58 @@ fn a_resume_passes_over_a_torn_checkpoint_and_ends_bit_identical() {
     std::fs::remove_file(torn.path().join("gnn.bpk")).unwrap();
     assert_eq!(latest_checkpoint(torn.path()), Some(2));
     assert!(common::weight_bits(&run(torn.path(), true)) == reference);
+}
+
+#[test]
+fn a_fresh_start_sets_an_unfinished_runs_checkpoints_aside() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let d = DeviceChoice::Ndarray.device();
+    let table = Arc::new(common::name_table());
+    let (train, valid) = (parts(8, 8), parts(4, 8));
+    let config = |epochs| {
+        GnnTrainingConfig::new()
+            .with_model(
+                MpnnConfig::new()
+                    .with_input_dim(8)
+                    .with_hidden(16)
+                    .with_edge_hidden(16)
+                    .with_iterations(1),
+            )
+            .with_num_epochs(epochs)
+            .with_batch_size(4)
+    };
+    let run = |dir: &std::path::Path, epochs, resume| {
+        train_gnn(
+            dir,
+            &train,
+            &valid,
+            table.clone(),
+            &config(epochs),
+            &d,
+            resume,
+        )
+        .unwrap()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // An earlier 3-epoch run, killed before its result was written.
+    run(dir.path(), 3, false);
+    std::fs::remove_file(dir.path().join("gnn.bpk")).unwrap();
+    assert_eq!(latest_checkpoint(dir.path()), Some(3));
+    // Started afresh for 1 epoch, then resumed for 2: the resume continues this run, not the earlier one's epoch 3.
+    run(dir.path(), 1, false);
+    assert_eq!(latest_checkpoint(dir.path()), Some(1));
+    let earlier = earlier_checkpoint_dir(dir.path());
+    assert!(
+        earlier.join("model-3.bpk").exists(),
+        "the earlier run's checkpoints are kept"
+    );
+    run(dir.path(), 2, true);
+    assert_eq!(latest_checkpoint(dir.path()), Some(2));
+    // A folder with no complete checkpoint is left as it is.
+    let bare = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(bare.path().join("checkpoint")).unwrap();
+    run(bare.path(), 1, false);
+    assert!(!earlier_checkpoint_dir(bare.path()).exists());
 }
 
 /// A disk that fills while epoch 2's model record is written: `/dev/full` stands in for the full disk at that one

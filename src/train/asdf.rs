@@ -309,7 +309,7 @@ pub fn train_asdf(
         .metrics((LossMetric::new(),))
         .num_epochs(config.num_epochs)
         .summary();
-    let training = resume_and_render(training, dir, checkpoint);
+    let training = resume_and_render(training, dir, checkpoint)?;
     let model = config.model.init(&device.clone().autodiff());
     let result = training.launch(Learner::new(
         model,

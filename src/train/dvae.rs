@@ -269,7 +269,7 @@ pub fn pretrain_tokenizer(
         .num_epochs(config.num_epochs)
         .summary();
     let training = on_devices(
-        resume_and_render(training, dir, checkpoint),
+        resume_and_render(training, dir, checkpoint)?,
         config.devices.as_deref(),
     );
     let model = config.model.init(&device.clone().autodiff());

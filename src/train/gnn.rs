@@ -545,7 +545,7 @@ pub fn train_gnn(
         .num_epochs(config.num_epochs)
         .summary();
     let training = on_devices(
-        resume_and_render(training, dir, checkpoint),
+        resume_and_render(training, dir, checkpoint)?,
         config.devices.as_deref(),
     );
     let model = GnnModel::new(

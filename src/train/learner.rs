@@ -7,6 +7,7 @@ use burn::train::{
     ExecutionStrategy, LearnerModel, LearningResult, MultiDeviceOptim, SupervisedTraining,
 };
 
+use super::checkpoint::checkpoint_dir;
 pub use super::checkpoint::latest_checkpoint;
 use super::checkpoint::with_atomic_checkpointers;
 use super::renderer::quiet_renderer;
@@ -40,20 +41,55 @@ pub fn steps_per_epoch(items: usize, batch_size: usize, devices: usize) -> usize
 }
 
 /// Checkpoints every epoch atomically under `dir/checkpoint`, continues from `checkpoint` when given, and prints
-/// one line per epoch when stdout is no terminal.
+/// one line per epoch when stdout is no terminal. A fresh start sets an earlier run's checkpoints aside first.
 pub fn resume_and_render<M: LearnerModel>(
     training: SupervisedTraining<M>,
     dir: &Path,
     checkpoint: Option<usize>,
-) -> SupervisedTraining<M> {
+) -> crate::Result<SupervisedTraining<M>> {
     let mut training = with_atomic_checkpointers(training, dir);
-    if let Some(epoch) = checkpoint {
-        training = training.checkpoint(epoch);
+    match checkpoint {
+        Some(epoch) => training = training.checkpoint(epoch),
+        None => set_aside_earlier_checkpoints(dir)?,
     }
     if let Some(renderer) = quiet_renderer() {
         training = training.renderer(renderer);
     }
-    training
+    Ok(training)
+}
+
+/// Where a fresh start moves the checkpoints an earlier, unfinished run left in the same folder.
+pub fn earlier_checkpoint_dir(dir: &Path) -> std::path::PathBuf {
+    dir.join("checkpoint.earlier")
+}
+
+/// Moves `dir/checkpoint`, when it holds a complete epoch, to [`earlier_checkpoint_dir`] (replacing what an older
+/// fresh start put there), so that it is kept but a later `--resume` of this run cannot take the earlier run's
+/// last epoch for its own.
+fn set_aside_earlier_checkpoints(dir: &Path) -> crate::Result<()> {
+    let current = checkpoint_dir(dir);
+    if latest_checkpoint(dir).is_none() {
+        return Ok(());
+    }
+    let earlier = earlier_checkpoint_dir(dir);
+    let moved = (|| {
+        if earlier.exists() {
+            std::fs::remove_dir_all(&earlier)?;
+        }
+        std::fs::rename(&current, &earlier)
+    })();
+    moved.map_err(|e| Error::Invalid {
+        path: current.clone(),
+        problem: format!(
+            "could not set an earlier run's checkpoints aside before starting afresh: {e}"
+        ),
+    })?;
+    eprintln!(
+        "{}: an earlier run's checkpoints were moved to {} (train with --resume to continue a run instead)",
+        current.display(),
+        earlier.display()
+    );
+    Ok(())
 }
 
 /// The trained model, or the error that stopped training (a checkpoint that could not be written, a sample that
