@@ -46,6 +46,20 @@ fn parts(count: usize, dim: usize) -> PartDataset {
     PartDataset { items }
 }
 
+/// The small network and batches every training test here uses, for `epochs` epochs.
+fn tiny_config(epochs: usize) -> GnnTrainingConfig {
+    GnnTrainingConfig::new()
+        .with_model(
+            MpnnConfig::new()
+                .with_input_dim(8)
+                .with_hidden(16)
+                .with_edge_hidden(16)
+                .with_iterations(1),
+        )
+        .with_num_epochs(epochs)
+        .with_batch_size(4)
+}
+
 /// The backend's RNG is one per process, so tests that seed it and initialise models take turns.
 static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
@@ -55,16 +69,7 @@ fn the_gnn_stage_trains_resumes_and_round_trips() {
     let d = DeviceChoice::Ndarray.device();
     let table = Arc::new(common::name_table());
     let (train, valid) = (parts(12, 8), parts(6, 8));
-    let config = GnnTrainingConfig::new()
-        .with_model(
-            MpnnConfig::new()
-                .with_input_dim(8)
-                .with_hidden(16)
-                .with_edge_hidden(16)
-                .with_iterations(1),
-        )
-        .with_num_epochs(1)
-        .with_batch_size(4);
+    let config = tiny_config(1);
     let dir = tempfile::tempdir().unwrap();
     let model = train_gnn(
         dir.path(),
@@ -110,16 +115,7 @@ fn a_resume_passes_over_a_torn_checkpoint_and_ends_bit_identical() {
     let d = DeviceChoice::Ndarray.device();
     let table = Arc::new(common::name_table());
     let (train, valid) = (parts(12, 8), parts(6, 8));
-    let config = GnnTrainingConfig::new()
-        .with_model(
-            MpnnConfig::new()
-                .with_input_dim(8)
-                .with_hidden(16)
-                .with_edge_hidden(16)
-                .with_iterations(1),
-        )
-        .with_num_epochs(3)
-        .with_batch_size(4);
+    let config = tiny_config(3);
     let run = |dir: &std::path::Path, resume: bool| {
         train_gnn(dir, &train, &valid, table.clone(), &config, &d, resume).unwrap()
     };
@@ -141,25 +137,13 @@ fn a_fresh_start_sets_an_unfinished_runs_checkpoints_aside() {
     let d = DeviceChoice::Ndarray.device();
     let table = Arc::new(common::name_table());
     let (train, valid) = (parts(8, 8), parts(4, 8));
-    let config = |epochs| {
-        GnnTrainingConfig::new()
-            .with_model(
-                MpnnConfig::new()
-                    .with_input_dim(8)
-                    .with_hidden(16)
-                    .with_edge_hidden(16)
-                    .with_iterations(1),
-            )
-            .with_num_epochs(epochs)
-            .with_batch_size(4)
-    };
     let run = |dir: &std::path::Path, epochs, resume| {
         train_gnn(
             dir,
             &train,
             &valid,
             table.clone(),
-            &config(epochs),
+            &tiny_config(epochs),
             &d,
             resume,
         )
@@ -196,16 +180,7 @@ fn a_full_disk_stops_training_with_an_error_and_leaves_no_torn_checkpoint() {
     let d = DeviceChoice::Ndarray.device();
     let table = Arc::new(common::name_table());
     let (train, valid) = (parts(12, 8), parts(6, 8));
-    let config = GnnTrainingConfig::new()
-        .with_model(
-            MpnnConfig::new()
-                .with_input_dim(8)
-                .with_hidden(16)
-                .with_edge_hidden(16)
-                .with_iterations(1),
-        )
-        .with_num_epochs(3)
-        .with_batch_size(4);
+    let config = tiny_config(3);
     let run = |dir: &std::path::Path, resume: bool| {
         train_gnn(dir, &train, &valid, table.clone(), &config, &d, resume)
     };
