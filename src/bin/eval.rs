@@ -140,18 +140,17 @@ fn run(args: Args) -> Result<()> {
                 (rows_json(&result.rows), md, args.run.join("eval-data.md"))
             }
             None => {
-                let mut confusions = Vec::new();
-                let (row, file) = match args.yaw {
+                let (row, confusions, file) = match args.yaw {
                     None => {
-                        let (row, misread) = evaluate_run_names(&args.run, &device)?;
-                        confusions = misread;
-                        (row, "eval.md")
+                        let (row, confusions) = evaluate_run_names(&args.run, &device)?;
+                        (row, confusions, "eval.md")
                     }
                     Some(yaw) => {
                         let turned = yaw == Yaw::Random;
                         let row = evaluate_run_heading(&args.run, turned, &device)?;
                         (
                             row,
+                            Vec::new(),
                             if turned {
                                 "eval-yaw-random.md"
                             } else {

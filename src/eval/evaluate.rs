@@ -46,7 +46,8 @@ pub fn evaluate_run_names(
     let parts = ensure_part_embeddings(config, &run.tokenizer, device)?;
     let features = features_of(config, &config.gnn)?;
     let test = PartDataset::new(&parts.splits.test, &parts.test, features);
-    let acc = accumulate_gnn(&run.gnn, &test, Arc::new(run.names.clone()), device);
+    let table = Arc::new(run.names);
+    let acc = accumulate_gnn(&run.gnn, &test, table.clone(), device);
     let row = ReportRow {
         label: format!("{} (test split)", run_dir.display()),
         group: None,
@@ -54,7 +55,7 @@ pub fn evaluate_run_names(
         samples: test.items.len(),
         metrics: acc.summary(),
     };
-    Ok((row, acc.name_confusions(&run.names)))
+    Ok((row, acc.name_confusions(&table)))
 }
 
 /// [`evaluate_run`] with every test cloud at the objects' own heading (`turned` false) or turned by a random

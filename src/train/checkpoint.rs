@@ -20,6 +20,11 @@ pub fn checkpoint_dir(dir: &Path) -> PathBuf {
     dir.join("checkpoint")
 }
 
+/// `dir/checkpoint.earlier`, where a fresh start moves the checkpoints an earlier, unfinished run left in `dir`.
+pub fn earlier_checkpoint_dir(dir: &Path) -> PathBuf {
+    dir.join("checkpoint.earlier")
+}
+
 /// One record kind's files, `<name>-<epoch>.bpk`, written atomically.
 pub struct AtomicFileCheckpointer {
     directory: PathBuf,

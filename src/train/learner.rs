@@ -8,8 +8,8 @@ use burn::train::{
 };
 
 use super::checkpoint::checkpoint_dir;
-pub use super::checkpoint::latest_checkpoint;
 use super::checkpoint::with_atomic_checkpointers;
+pub use super::checkpoint::{earlier_checkpoint_dir, latest_checkpoint};
 use super::renderer::quiet_renderer;
 use crate::device::DeviceChoice;
 use crate::error::Error;
@@ -58,32 +58,18 @@ pub fn resume_and_render<M: LearnerModel>(
     Ok(training)
 }
 
-/// Where a fresh start moves the checkpoints an earlier, unfinished run left in the same folder.
-pub fn earlier_checkpoint_dir(dir: &Path) -> std::path::PathBuf {
-    dir.join("checkpoint.earlier")
-}
-
 /// Moves `dir/checkpoint`, when it holds a complete epoch, to [`earlier_checkpoint_dir`] (replacing what an older
 /// fresh start put there), so that it is kept but a later `--resume` of this run cannot take the earlier run's
 /// last epoch for its own.
 fn set_aside_earlier_checkpoints(dir: &Path) -> crate::Result<()> {
-    let current = checkpoint_dir(dir);
     if latest_checkpoint(dir).is_none() {
         return Ok(());
     }
-    let earlier = earlier_checkpoint_dir(dir);
-    let moved = (|| {
-        if earlier.exists() {
-            std::fs::remove_dir_all(&earlier)?;
-        }
-        std::fs::rename(&current, &earlier)
-    })();
-    moved.map_err(|e| Error::Invalid {
-        path: current.clone(),
-        problem: format!(
-            "could not set an earlier run's checkpoints aside before starting afresh: {e}"
-        ),
-    })?;
+    let (current, earlier) = (checkpoint_dir(dir), earlier_checkpoint_dir(dir));
+    if earlier.exists() {
+        std::fs::remove_dir_all(&earlier).map_err(|e| Error::io(&earlier, e))?;
+    }
+    std::fs::rename(&current, &earlier).map_err(|e| Error::io(&current, e))?;
     eprintln!(
         "{}: an earlier run's checkpoints were moved to {} (train with --resume to continue a run instead)",
         current.display(),
