@@ -26,7 +26,6 @@
 use std::path::Path;
 
 use burn::prelude::*;
-use burn::tensor::activation::{sigmoid, softmax};
 
 use crate::cloud::{
     PAIR_GEOMETRY_DIM, hinge_pivot, normalize_cloud, part_seeded_fps, points_by_part,
@@ -34,7 +33,8 @@ use crate::cloud::{
 };
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
-use crate::eval::metrics::{JointAxis, snap_joint_axes};
+use crate::eval::metrics::{JointAxis, ObjectPrediction, snap_joint_axes};
+use crate::eval::turns::{average_turned, turn_angles, turn_vector};
 use crate::graph::{JointType, NameTable, candidate_pairs};
 use crate::model::dvae::{DiscreteVae, OutputRows};
 use crate::model::edge_update::{CONF, STATE, TYPE};
@@ -195,22 +195,26 @@ impl Decomposer {
     pub fn decompose_timed(&self, cloud: &PartCloud) -> Result<(Decomposition, StageTimes)> {
         let mut times = StageTimes::default();
         let mut clock = std::time::Instant::now();
-        let mut lap = |slot: &mut f64| {
-            *slot = clock.elapsed().as_secs_f64();
-            clock = std::time::Instant::now();
-        };
         let input = self.prepare(cloud)?;
-        lap(&mut times.prepare);
-        let grouped = self.group(&input);
-        lap(&mut times.grouping);
-        let phi = self.encode(&grouped);
-        lap(&mut times.encode);
-        let psi = self.pool(&input, &grouped, phi);
-        lap(&mut times.pooling);
-        let prediction = self.message_passing(&input, &psi)?;
-        lap(&mut times.message_passing);
+        times.prepare = lap(&mut clock);
+        // One reading per turn ([`MpnnConfig::turns`](crate::model::mpnn::MpnnConfig::turns)), each stage's
+        // time summed over them.
+        let mut readings = Vec::new();
+        for angle in turn_angles(self.mpnn.turns()) {
+            let view = input.turned(angle);
+            let grouped = self.group(&view);
+            times.grouping += lap(&mut clock);
+            let phi = self.encode(&grouped);
+            times.encode += lap(&mut clock);
+            let psi = self.pool(&view, &grouped, phi);
+            times.pooling += lap(&mut clock);
+            readings.push((angle, self.read(&view, &psi)?));
+            times.message_passing += lap(&mut clock);
+        }
+        let prediction = self.prediction(&input, average_turned(&readings));
+        times.message_passing += lap(&mut clock);
         let decomposition = self.decode(cloud, &input, &prediction);
-        lap(&mut times.decode);
+        times.decode = lap(&mut clock);
         Ok((decomposition, times))
     }
 
@@ -304,6 +308,12 @@ impl Decomposer {
     /// The message-passing network on the complete candidate graph of the parts, fed ψ and the cloud's
     /// features: each part's language embedding and each ordered pair's joint vector.
     pub fn message_passing(&self, input: &PreparedCloud, psi: &[f32]) -> Result<Prediction> {
+        Ok(self.prediction(input, self.read(input, psi)?))
+    }
+
+    /// [`message_passing`](Self::message_passing)'s network output as it stands: logits, states and the axis
+    /// head's rows, in the candidate pairs' order, nothing yet read off the parts.
+    pub fn read(&self, input: &PreparedCloud, psi: &[f32]) -> Result<ObjectPrediction> {
         let (points, labels, num_parts) = (&input.points, &input.labels, input.num_parts());
         let wanted = Features::of(&self.config.gnn.model).map_err(invalid)?;
         let (features, pair_features) = cloud_features(points, labels, num_parts, psi, wanted);
@@ -326,27 +336,64 @@ impl Decomposer {
             Tensor::from_data(TensorData::new(edge_index, [2, edges]), &self.device),
             pair_tensor,
         );
-        let chi = out.chi;
-        let mut joint_axis: Vec<JointAxis> = out
-            .joint_axis
-            .map(|t| {
-                host(t)
-                    .chunks(JOINT_AXIS_DIM)
-                    .map(JointAxis::from_row)
-                    .collect()
-            })
-            .unwrap_or_default();
-        if self.mpnn.snaps_axes() {
-            snap_joint_axes(&mut joint_axis, &pairs, points, labels, num_parts);
-        }
-        Ok(Prediction {
+        let chi = host(out.chi);
+        Ok(ObjectPrediction {
             lang: host(out.lang),
-            confidence: host(sigmoid(chi.clone().narrow(1, CONF, 1))),
-            type_probs: host(softmax(chi.clone().narrow(1, TYPE.start, 2), 1)),
-            states: host(chi.narrow(1, STATE.start, 2)),
+            conf_logit: chi.chunks(5).map(|r| r[CONF]).collect(),
+            type_logits: chi
+                .chunks(5)
+                .map(|r| [r[TYPE.start], r[TYPE.start + 1]])
+                .collect(),
+            states: chi
+                .chunks(5)
+                .map(|r| [r[STATE.start], r[STATE.start + 1]])
+                .collect(),
+            joint_axis: out
+                .joint_axis
+                .map(|t| {
+                    host(t)
+                        .chunks(JOINT_AXIS_DIM)
+                        .map(JointAxis::from_row)
+                        .collect()
+                })
+                .unwrap_or_default(),
+        })
+    }
+
+    /// A reading of `input` as probabilities, with the axes read off the parts where the model snaps them.
+    pub fn prediction(&self, input: &PreparedCloud, reading: ObjectPrediction) -> Prediction {
+        let num_parts = input.num_parts();
+        let pairs = candidate_pairs(num_parts);
+        let mut joint_axis = reading.joint_axis;
+        if self.mpnn.snaps_axes() {
+            snap_joint_axes(
+                &mut joint_axis,
+                &pairs,
+                &input.points,
+                &input.labels,
+                num_parts,
+            );
+        }
+        Prediction {
+            lang: reading.lang,
+            confidence: reading
+                .conf_logit
+                .iter()
+                .map(|&x| 1.0 / (1.0 + (-x).exp()))
+                .collect(),
+            type_probs: reading
+                .type_logits
+                .iter()
+                .flat_map(|&[p, r]| {
+                    let top = p.max(r);
+                    let (ep, er) = ((p - top).exp(), (r - top).exp());
+                    [ep / (ep + er), er / (ep + er)]
+                })
+                .collect(),
+            states: reading.states.into_iter().flatten().collect(),
             joint_axis,
             pairs,
-        })
+        }
     }
 
     /// Names each part by the name table's entry nearest its embedding, and decodes the joints as the maximum
@@ -437,6 +484,17 @@ impl PreparedCloud {
     pub fn num_parts(&self) -> usize {
         self.part_labels.len()
     }
+
+    /// The same cloud turned by `angle` about z, for another reading of it ([`crate::eval::turns`]).
+    pub fn turned(&self, angle: f64) -> Self {
+        let mut turned = self.clone();
+        if angle != 0.0 {
+            for p in &mut turned.points {
+                *p = turn_vector(*p, angle);
+            }
+        }
+        turned
+    }
 }
 
 /// What message passing predicts, on the host: per part a language embedding, per ordered pair of
@@ -508,6 +566,13 @@ impl Prediction {
             pivot,
         }
     }
+}
+
+/// Seconds since `clock`, which restarts.
+fn lap(clock: &mut std::time::Instant) -> f64 {
+    let seconds = clock.elapsed().as_secs_f64();
+    *clock = std::time::Instant::now();
+    seconds
 }
 
 fn invalid(problem: String) -> Error {

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use artigraph::cloud::turn_about_z;
 use artigraph::device::DeviceChoice;
-use artigraph::eval::evaluate::{ablation_iterations, evaluate_run};
+use artigraph::eval::evaluate::{ablation_iterations, evaluate_run, evaluate_run_split};
 use artigraph::graph::NameTable;
 use artigraph::train::run::{
     RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
@@ -81,15 +81,34 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     assert_eq!(json(&by_category[0].metrics), json(&metrics));
     assert!(run.join("metrics_by_category.json").exists());
 
-    // `eval --run` recomputes what `train` reported.
+    // `eval --run` recomputes what `train` reported, the whole split and per category.
     let row = evaluate_run(&run, &d).unwrap();
     assert_eq!(json(&row.metrics), json(&metrics));
     assert!(row.samples > 0 && row.objects > 0);
+    let split = evaluate_run_split(&run, true, &d).unwrap();
+    assert_eq!(split.rows.len(), 2);
+    assert_eq!(json(&split.rows[1].metrics), json(&by_category[0].metrics));
+    assert_eq!(split.rows[1].label, by_category[0].category);
 
     // The T ablation reuses the run's own GNN for its T and trains the others in their own folders.
     let rows = ablation_iterations(&config, &[1, 2], &d).unwrap();
     assert_eq!(json(&rows[0].metrics), json(&metrics));
     assert!(run.join("ablation/iterations/T2/gnn.bpk").exists());
+
+    // Read at three turns, which changes no weight: train's figures and eval's agree, and each further turn's ψ
+    // of the test split is cached beside the split's own.
+    let mut three = config.clone();
+    three.gnn.model.turns = Some(3);
+    save_run_config(&three).unwrap();
+    let parts = ensure_part_embeddings(&three, &tokenizer, &d).unwrap();
+    assert_eq!(parts.test_turns.len(), 2);
+    assert!(run.join("embeddings/test-turn2of3.f32").exists());
+    let turned_metrics = ensure_gnn(&three, &parts, &d, false).unwrap();
+    assert_eq!(
+        json(&evaluate_run(&run, &d).unwrap().metrics),
+        json(&turned_metrics)
+    );
+    save_run_config(&config).unwrap();
 
     // From other code: labels are arbitrary integers and come back as given.
     let decomposer = Decomposer::load(&run, &d).unwrap();
@@ -284,4 +303,57 @@ fn a_run_trained_at_random_headings_reads_a_scan_alike_at_eight_headings() {
             }
         }
     }
+}
+
+#[test]
+fn a_run_read_at_four_turns_reads_a_scan_turned_by_one_of_them_as_the_same_answer_turned() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = RunConfig::new();
+    config.gnn.model.turns = Some(4);
+    let names = NameTable::load(Path::new(&config.parts_data.name_table)).unwrap();
+    let d = DeviceChoice::Ndarray.device();
+    let decomposer = Decomposer::with_initial_weights(config.clone(), names.clone(), &d);
+    config.gnn.model.turns = None;
+    let single = Decomposer::with_initial_weights(config, names, &d);
+    let cloud = common::unseen_cabinet_cloud(dir.path(), 600, |l| l);
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let mut turned_cloud = PartCloud::default();
+    for (p, &l) in cloud.points.iter().zip(&cloud.labels) {
+        turned_cloud.push(turned(*p, quarter), l);
+    }
+    let first = decomposer.decompose(&cloud).unwrap();
+    let other = decomposer.decompose(&turned_cloud).unwrap();
+    // The four views of the turned scan are the first scan's four, so only the frame differs.
+    for (a, b) in first.parts.iter().zip(&other.parts) {
+        assert_eq!((a.label, &a.name), (b.label, &b.name));
+        let gap = a
+            .embedding
+            .iter()
+            .zip(&b.embedding)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        assert!(gap < 1e-4, "embedding of part {} off by {gap}", a.label);
+    }
+    assert_eq!(first.root, other.root);
+    assert_eq!(first.joints.len(), other.joints.len());
+    for (a, b) in first.joints.iter().zip(&other.joints) {
+        assert_eq!(
+            (a.parent, a.child, a.joint_type),
+            (b.parent, b.child, b.joint_type)
+        );
+        assert!((a.state - b.state).abs() < 1e-4);
+        assert!((a.confidence - b.confidence).abs() < 1e-4);
+        let expected = turned(a.axis.unwrap(), quarter);
+        let cos: f32 = (0..3).map(|i| expected[i] * b.axis.unwrap()[i]).sum();
+        assert!(cos.abs() > 0.9999, "{expected:?} against {:?}", b.axis);
+    }
+    // Four readings are not one: the average is another answer.
+    let plain = single.decompose(&cloud).unwrap();
+    assert!(
+        plain
+            .parts
+            .iter()
+            .zip(&first.parts)
+            .any(|(a, b)| a.embedding != b.embedding)
+    );
 }

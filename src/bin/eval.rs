@@ -8,7 +8,7 @@ use anyhow::Result;
 use artigraph::atomic::write_atomic;
 use artigraph::device::{DeviceChoice, keep_freed_memory, on_pool};
 use artigraph::eval::evaluate::{
-    ablation_iterations, evaluate_data, evaluate_run_heading, evaluate_run_names,
+    ablation_iterations, evaluate_data, evaluate_run_heading, evaluate_run_split,
 };
 use artigraph::eval::report::{confusions_markdown, rows_json, table1_markdown};
 use artigraph::eval::table3::{Table3Config, ablation_categories, table3_markdown};
@@ -140,16 +140,16 @@ fn run(args: Args) -> Result<()> {
                 (rows_json(&result.rows), md, args.run.join("eval-data.md"))
             }
             None => {
-                let (row, confusions, file) = match args.yaw {
+                let (rows, confusions, file) = match args.yaw {
                     None => {
-                        let (row, confusions) = evaluate_run_names(&args.run, &device)?;
-                        (row, confusions, "eval.md")
+                        let split = evaluate_run_split(&args.run, true, &device)?;
+                        (split.rows, split.confusions, "eval.md")
                     }
                     Some(yaw) => {
                         let turned = yaw == Yaw::Random;
                         let row = evaluate_run_heading(&args.run, turned, &device)?;
                         (
-                            row,
+                            vec![row],
                             Vec::new(),
                             if turned {
                                 "eval-yaw-random.md"
@@ -159,9 +159,9 @@ fn run(args: Args) -> Result<()> {
                         )
                     }
                 };
-                let mut md = table1_markdown("run", std::slice::from_ref(&row));
+                let mut md = table1_markdown("run", &rows);
                 md.push_str(&confusions_markdown(&confusions, MISREAD_SHOWN));
-                (rows_json(&[row]), md, args.run.join(file))
+                (rows_json(&rows), md, args.run.join(file))
             }
         },
     };

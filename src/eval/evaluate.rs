@@ -8,13 +8,14 @@ use burn::prelude::*;
 use super::metrics::NameConfusion;
 use super::prepared::{gnn_for_iterations, prepare};
 use super::report::ReportRow;
+use super::turns::{turn_angles, turned_dataset};
 use crate::asset::object_dirs;
 use crate::error::Error;
 use crate::graph::{DataSource, GraphDataset, distinct_objects};
 use crate::model::dvae::DiscreteVae;
 use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
-use crate::train::gnn::{PartDataset, accumulate_gnn, evaluate_gnn};
+use crate::train::gnn::{PartDataset, accumulate_turned};
 use crate::train::run::{
     RunConfig, TrainedRun, category_metrics, ensure_gnn_in, ensure_part_embeddings, features_of,
 };
@@ -33,29 +34,43 @@ pub struct DataEvaluation {
 
 /// The run's test-split metrics (what `train` wrote to `metrics.json`), recomputed from its checkpoints.
 pub fn evaluate_run(run_dir: &Path, device: &Device) -> crate::Result<ReportRow> {
-    Ok(evaluate_run_names(run_dir, device)?.0)
+    Ok(evaluate_run_split(run_dir, false, device)?.rows.remove(0))
 }
 
-/// [`evaluate_run`] with the test split's misread part names, the most frequent first.
-pub fn evaluate_run_names(
+/// [`evaluate_run`]'s row, then with `by_category` one row per category (what `train` wrote to
+/// `metrics_by_category.json`), and the test split's misread part names, the most frequent first.
+pub fn evaluate_run_split(
     run_dir: &Path,
+    by_category: bool,
     device: &Device,
-) -> crate::Result<(ReportRow, Vec<NameConfusion>)> {
+) -> crate::Result<DataEvaluation> {
     let run = TrainedRun::load(run_dir, device)?;
     let config = &run.config;
     let parts = ensure_part_embeddings(config, &run.tokenizer, device)?;
     let features = features_of(config, &config.gnn)?;
-    let test = PartDataset::new(&parts.splits.test, &parts.test, features);
+    let views = parts.test_views(features);
     let table = Arc::new(run.names);
-    let acc = accumulate_gnn(&run.gnn, &test, table.clone(), device);
-    let row = ReportRow {
+    let acc = accumulate_turned(&run.gnn, &views, table.clone(), device);
+    let mut rows = vec![ReportRow {
         label: format!("{} (test split)", run_dir.display()),
         group: None,
         objects: count_objects(&parts.splits.test),
-        samples: test.items.len(),
+        samples: views[0].1.items.len(),
         metrics: acc.summary(),
-    };
-    Ok((row, acc.name_confusions(&table)))
+    }];
+    let confusions = acc.name_confusions(&table);
+    if by_category {
+        rows.extend(
+            category_metrics(&run.gnn, &views, table, device)
+                .into_iter()
+                .map(ReportRow::from),
+        );
+    }
+    Ok(DataEvaluation {
+        rows,
+        skipped: Vec::new(),
+        confusions,
+    })
 }
 
 /// [`evaluate_run`] with every test cloud at the objects' own heading (`turned` false) or turned by a random
@@ -72,8 +87,8 @@ pub fn evaluate_run_heading(
     let mut data = config.parts_data.clone();
     data.capture.random_yaw = Some(turned);
     let test = data.build()?.test;
-    let items = encoded(config, &run.tokenizer, &test, device)?;
-    let metrics = evaluate_gnn(&run.gnn, &items, Arc::new(run.names), device);
+    let views = turned_views(config, &run.tokenizer, &test, device)?;
+    let metrics = accumulate_turned(&run.gnn, &views, Arc::new(run.names), device).summary();
     Ok(ReportRow {
         label: format!(
             "{} (test split, {} headings)",
@@ -82,9 +97,25 @@ pub fn evaluate_run_heading(
         ),
         group: None,
         objects: count_objects(&test),
-        samples: items.items.len(),
+        samples: views[0].1.items.len(),
         metrics,
     })
+}
+
+/// `samples` read at each of the run's turns ([`crate::eval::turns`]), each view encoded in memory.
+fn turned_views(
+    config: &RunConfig,
+    tokenizer: &DiscreteVae,
+    samples: &GraphDataset,
+    device: &Device,
+) -> crate::Result<Vec<(f64, PartDataset)>> {
+    turn_angles(config.gnn.model.turns.unwrap_or(1))
+        .into_iter()
+        .map(|angle| {
+            let view = encoded(config, tokenizer, &turned_dataset(samples, angle), device)?;
+            Ok((angle, view))
+        })
+        .collect()
 }
 
 /// `samples` with their ψ encoded by the run's tokenizer in memory, not cached, and the model's other inputs.
@@ -135,19 +166,19 @@ pub fn evaluate_data(
     let samples = GraphDataset {
         samples: kept.into_iter().flat_map(|o| o.samples).collect(),
     };
-    let all = encoded(&config, &tokenizer, &samples, device)?;
+    let views = turned_views(&config, &tokenizer, &samples, device)?;
     let table = Arc::new(table);
-    let acc = accumulate_gnn(&gnn, &all, table.clone(), device);
+    let acc = accumulate_turned(&gnn, &views, table.clone(), device);
     let confusions = acc.name_confusions(&table);
     let mut rows = vec![ReportRow {
         label: format!("all ({})", data.display()),
         group: None,
         objects: count_objects(&samples),
-        samples: all.items.len(),
+        samples: views[0].1.items.len(),
         metrics: acc.summary(),
     }];
     rows.extend(
-        category_metrics(&gnn, &all, table, device)
+        category_metrics(&gnn, &views, table, device)
             .into_iter()
             .map(ReportRow::from),
     );

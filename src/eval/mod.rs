@@ -9,3 +9,4 @@ pub mod metrics;
 pub mod prepared;
 pub mod report;
 pub mod table3;
+pub mod turns;

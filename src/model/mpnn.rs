@@ -54,6 +54,10 @@ pub struct MpnnConfig {
     /// (configs written before it) is the head's own answer.
     #[config(default = "Some(true)")]
     pub pivot_snap: Option<bool>,
+    /// Read every cloud at this many headings about z, a whole turn divided evenly, and average the answers in
+    /// the cloud's own frame ([`crate::eval::turns`]): its test split, `eval` and `decompose`. Each turn costs
+    /// one more tokenizer and network pass. Changes no weight; `null` is one reading.
+    pub turns: Option<usize>,
 }
 
 impl MpnnConfig {
@@ -90,6 +94,7 @@ impl MpnnConfig {
             input_dim: self.input_dim,
             snap_axes: self.axis_snap == Some(true),
             snap_pivots: self.pivot_snap == Some(true),
+            turns: self.turns.unwrap_or(1).max(1),
         }
     }
 }
@@ -112,6 +117,8 @@ pub struct Mpnn {
     snap_axes: bool,
     #[module(skip)]
     snap_pivots: bool,
+    #[module(skip)]
+    turns: usize,
 }
 
 /// The network's answer for a batch of graphs.
@@ -135,6 +142,11 @@ impl Mpnn {
     /// never without the head, so that callers skip the parts' directions there is nothing to snap to.
     pub fn snaps_axes(&self) -> bool {
         self.snap_axes && self.axis_head.is_some()
+    }
+
+    /// Readings per cloud ([`MpnnConfig::turns`]), at least one.
+    pub fn turns(&self) -> usize {
+        self.turns
     }
 
     /// Whether the pivots are read off the child's cross-section ([`MpnnConfig::pivot_snap`]); never without

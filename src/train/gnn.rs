@@ -28,6 +28,7 @@ use crate::eval::metrics::{
     DecompositionMetrics, JointAxis, MetricsAccumulator, ObjectPrediction, snap_hinge_pivots,
     snap_joint_axes,
 };
+use crate::eval::turns::average_turned;
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
 use crate::model::edge_update::{CONF, STATE, TYPE};
 use crate::model::joint_axis::JOINT_AXIS_DIM;
@@ -609,8 +610,79 @@ pub fn accumulate_gnn(
     table: Arc<NameTable>,
     device: &Device,
 ) -> MetricsAccumulator {
-    let batcher = DecomposerBatcher::new(table.clone(), model_input_dim(data));
+    let predictions = predict_gnn(model, data, table.clone(), device);
+    count_predictions(model, data, predictions, &table)
+}
+
+/// [`accumulate_gnn`] over readings of the same samples at several turns about z ([`crate::eval::turns`]):
+/// `views[0]` is the samples as they stand, each other view the same samples turned by its angle. The answers
+/// are averaged in the samples' own frame before they are counted against `views[0]`.
+pub fn accumulate_turned(
+    model: &GnnModel,
+    views: &[(f64, PartDataset)],
+    table: Arc<NameTable>,
+    device: &Device,
+) -> MetricsAccumulator {
+    match views {
+        [] => MetricsAccumulator::default(),
+        [(_, own)] => accumulate_gnn(model, own, table, device),
+        [(_, own), ..] => {
+            let mut readings = vec![Vec::with_capacity(views.len()); own.items.len()];
+            for (angle, view) in views {
+                let answers = predict_gnn(model, view, table.clone(), device);
+                for (r, p) in readings.iter_mut().zip(answers) {
+                    r.push((*angle, p));
+                }
+            }
+            let predictions = readings.iter().map(|r| average_turned(r)).collect();
+            count_predictions(model, own, predictions, &table)
+        }
+    }
+}
+
+/// Snaps each prediction's axes and pivots as `model` is configured to, then counts it against its sample.
+pub fn count_predictions(
+    model: &GnnModel,
+    data: &PartDataset,
+    predictions: Vec<ObjectPrediction>,
+    table: &NameTable,
+) -> MetricsAccumulator {
     let mut acc = MetricsAccumulator::default();
+    for (item, mut prediction) in data.items.iter().zip(predictions) {
+        let s = &item.sample;
+        if model.mpnn.snaps_axes() {
+            snap_joint_axes(
+                &mut prediction.joint_axis,
+                &s.edge_index,
+                &s.points,
+                &s.labels,
+                s.num_nodes,
+            );
+        }
+        if model.mpnn.snaps_pivots() {
+            snap_hinge_pivots(
+                &mut prediction.joint_axis,
+                &s.edge_index,
+                &s.points,
+                &s.labels,
+                s.num_nodes,
+            );
+        }
+        acc.add(s, &prediction, table);
+    }
+    acc
+}
+
+/// The model's raw answer for every item of `data`, in order: no axis or pivot read off the parts yet.
+pub fn predict_gnn(
+    model: &GnnModel,
+    data: &PartDataset,
+    table: Arc<NameTable>,
+    device: &Device,
+) -> Vec<ObjectPrediction> {
+    let name_dim = table.dim();
+    let batcher = DecomposerBatcher::new(table, model_input_dim(data));
+    let mut predictions = Vec::with_capacity(data.items.len());
     for chunk in data.items.chunks(32) {
         let batch = batcher.batch(chunk.to_vec(), device);
         let out =
@@ -624,13 +696,12 @@ pub fn accumulate_gnn(
             .map(|t| t.into_data().try_to_vec_as().unwrap_or_default())
             .unwrap_or_default();
         let (mut node, mut edge) = (0usize, 0usize);
-        let dim = table.dim();
         for item in chunk {
             let s = &item.sample;
             let e = s.num_edges();
             let rows = &chi[edge * 5..(edge + e) * 5];
-            let mut prediction = ObjectPrediction {
-                lang: lang[node * dim..(node + s.num_nodes) * dim].to_vec(),
+            predictions.push(ObjectPrediction {
+                lang: lang[node * name_dim..(node + s.num_nodes) * name_dim].to_vec(),
                 conf_logit: rows.chunks(5).map(|r| r[CONF]).collect(),
                 type_logits: rows
                     .chunks(5)
@@ -648,31 +719,12 @@ pub fn accumulate_gnn(
                             .collect()
                     })
                     .unwrap_or_default(),
-            };
-            if model.mpnn.snaps_axes() {
-                snap_joint_axes(
-                    &mut prediction.joint_axis,
-                    &s.edge_index,
-                    &s.points,
-                    &s.labels,
-                    s.num_nodes,
-                );
-            }
-            if model.mpnn.snaps_pivots() {
-                snap_hinge_pivots(
-                    &mut prediction.joint_axis,
-                    &s.edge_index,
-                    &s.points,
-                    &s.labels,
-                    s.num_nodes,
-                );
-            }
-            acc.add(s, &prediction, &table);
+            });
             node += s.num_nodes;
             edge += e;
         }
     }
-    acc
+    predictions
 }
 
 fn model_input_dim(data: &PartDataset) -> usize {

@@ -10,7 +10,8 @@ use super::dvae::{
 };
 use super::embeddings::{PartEmbeddings, cache_key, cached_part_embeddings};
 use super::gnn::{
-    Features, GNN_FILE, GnnModel, GnnTrainingConfig, PartDataset, evaluate_gnn, load_gnn, train_gnn,
+    Features, GNN_FILE, GnnModel, GnnTrainingConfig, PartDataset, accumulate_turned, load_gnn,
+    train_gnn,
 };
 use super::learner::finished;
 use super::timings::{StageClock, record};
@@ -20,6 +21,7 @@ use crate::atomic::write_atomic;
 use crate::cloud::{ChamferFloor, chamfer_floor};
 use crate::error::Error;
 use crate::eval::metrics::DecompositionMetrics;
+use crate::eval::turns::{turn_angles, turned_dataset};
 use crate::graph::NameTable;
 use crate::graph::{DataSource, DatasetConfig, category_key, distinct_objects};
 use crate::graph::{GraphDataset, SplitDatasets};
@@ -360,6 +362,25 @@ pub struct PartData {
     pub train: PartEmbeddings,
     pub valid: PartEmbeddings,
     pub test: PartEmbeddings,
+    /// ψ of the test split turned by each further angle of `gnn.model.turns` ([`crate::eval::turns`]), in
+    /// turn order after the first (none for one reading).
+    pub test_turns: Vec<(f64, PartEmbeddings)>,
+}
+
+impl PartData {
+    /// The test split's readings as the GNN takes them: the split as it stands, then each further turn's.
+    pub fn test_views(&self, features: Features) -> Vec<(f64, PartDataset)> {
+        let own = (
+            0.0,
+            PartDataset::new(&self.splits.test, &self.test, features),
+        );
+        std::iter::once(own)
+            .chain(self.test_turns.iter().map(|(angle, psi)| {
+                let turned = turned_dataset(&self.splits.test, *angle);
+                (*angle, PartDataset::new(&turned, psi, features))
+            }))
+            .collect()
+    }
 }
 
 /// Builds the part data and encodes (or reuses) ψ for each split under `<run>/embeddings/`.
@@ -390,7 +411,18 @@ pub fn ensure_part_embeddings(
     let (train, a) = encode("train", &splits.train)?;
     let (valid, b) = encode("valid", &splits.valid)?;
     let (test, c) = encode("test", &splits.test)?;
-    if a || b || c {
+    let turns = config.gnn.model.turns.unwrap_or(1);
+    let mut test_turns = Vec::new();
+    let mut d = false;
+    for (k, angle) in turn_angles(turns).into_iter().enumerate().skip(1) {
+        let (psi, fresh) = encode(
+            &format!("test-turn{k}of{turns}"),
+            &turned_dataset(&splits.test, angle),
+        )?;
+        test_turns.push((angle, psi));
+        d |= fresh;
+    }
+    if a || b || c || d {
         record(&config.run_dir(), &loading)?;
         clock.finish(&config.run_dir(), objects, clouds, false)?;
     }
@@ -399,6 +431,7 @@ pub fn ensure_part_embeddings(
         train,
         valid,
         test,
+        test_turns,
     })
 }
 
@@ -433,13 +466,17 @@ pub struct CategoryMetrics {
     pub metrics: DecompositionMetrics,
 }
 
-/// `model`'s metrics on each category of `data`, in category order.
+/// `model`'s metrics on each category of `views` (a split's readings, [`accumulate_turned`]), in category
+/// order.
 pub fn category_metrics(
     model: &GnnModel,
-    data: &PartDataset,
+    views: &[(f64, PartDataset)],
     table: Arc<NameTable>,
     device: &Device,
 ) -> Vec<CategoryMetrics> {
+    let Some((_, data)) = views.first() else {
+        return Vec::new();
+    };
     let mut categories: Vec<&str> = data
         .items
         .iter()
@@ -450,17 +487,24 @@ pub fn category_metrics(
     categories
         .into_iter()
         .map(|category| {
-            let items: Vec<_> = data
-                .items
+            let views: Vec<(f64, PartDataset)> = views
                 .iter()
-                .filter(|i| i.sample.category == category)
-                .cloned()
+                .map(|(angle, view)| {
+                    let items = view
+                        .items
+                        .iter()
+                        .filter(|i| i.sample.category == category)
+                        .cloned()
+                        .collect();
+                    (*angle, PartDataset { items })
+                })
                 .collect();
+            let own = &views[0].1.items;
             CategoryMetrics {
                 category: category.to_string(),
-                objects: distinct_objects(items.iter().map(|i| &i.sample)),
-                samples: items.len(),
-                metrics: evaluate_gnn(model, &PartDataset { items }, table.clone(), device),
+                objects: distinct_objects(own.iter().map(|i| &i.sample)),
+                samples: own.len(),
+                metrics: accumulate_turned(model, &views, table.clone(), device).summary(),
             }
         })
         .collect()
@@ -479,8 +523,7 @@ pub fn ensure_category_metrics(
         &config.gnn,
         device,
     )?;
-    let test = PartDataset::new(&parts.splits.test, &parts.test, features);
-    let rows = category_metrics(&model, &test, table, device);
+    let rows = category_metrics(&model, &parts.test_views(features), table, device);
     let json = serde_json::to_string_pretty(&rows).unwrap_or_default();
     write_atomic(
         &config.run_dir().join("metrics_by_category.json"),
@@ -524,7 +567,6 @@ pub fn ensure_gnn_in(
     write_atomic(&config.run_dir().join(NAMES_FILE), &names)?;
     let train = PartDataset::new(&parts.splits.train, &parts.train, features);
     let valid = PartDataset::new(&parts.splits.valid, &parts.valid, features);
-    let test = PartDataset::new(&parts.splits.test, &parts.test, features);
     let path = dir.join(GNN_FILE);
     let model = if finished(dir, &path, gnn.num_epochs, resume) {
         load_gnn(&path, gnn, device)?
@@ -541,7 +583,14 @@ pub fn ensure_gnn_in(
         clock.finish(&config.run_dir(), objects, clouds, resume)?;
         model
     };
-    let metrics = evaluate_gnn(&model, &test, table, device);
+    // The turned views' ψ follow the run's own turns: an ablation's GNN with other turns reads the split once.
+    let views = parts.test_views(features);
+    let views = &views[..if gnn.model.turns == config.gnn.model.turns {
+        views.len()
+    } else {
+        1
+    }];
+    let metrics = accumulate_turned(&model, views, table, device).summary();
     let json = serde_json::to_string_pretty(&metrics).unwrap_or_default();
     write_atomic(&dir.join("metrics.json"), json.as_bytes())?;
     Ok(metrics)
