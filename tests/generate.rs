@@ -248,8 +248,21 @@ fn the_real_categories_have_partnet_mobilitys_part_counts_and_trees() {
     ] {
         let (_, most, deepest) = part_counts(category);
         assert!(most >= at_least, "{category}: at most {most} parts");
-        assert_eq!(deepest, 1, "{category}: every part on the body");
+        // A camera's lens may carry its cap (`lid`), as one of PartNet-Mobility's does.
+        let depth = if category == Category::Camera { 2 } else { 1 };
+        assert_eq!(deepest, depth, "{category}: every part on the body");
     }
+    let capped = (0..30)
+        .map(|i| generate(Category::Camera, i, 4))
+        .filter(|camera| {
+            camera.joints.iter().any(|j| {
+                camera.links[j.child].part_name == "lid"
+                    && camera.links[j.parent].part_name == "lens"
+                    && j.kind == JointKind::Prismatic
+            })
+        })
+        .count();
+    assert!((3..30).contains(&capped), "{capped} of 30 cameras capped");
     // A stapler is a chain: base, top arm (`lid`), magazine (`stapler_body`).
     let stapler = generate(Category::Stapler, 0, 4);
     assert_eq!(part_counts(Category::Stapler), (3, 3, 2));
@@ -278,6 +291,24 @@ fn the_real_categories_have_partnet_mobilitys_part_counts_and_trees() {
             );
         }
     }
+    // A faucet's switches turn mostly about the vertical, as PartNet-Mobility's do once its y-up links stand
+    // z-up: two handles each about its own stem, a lever about the column or, now and then, lifting.
+    let (mut vertical, mut switches) = (0, 0);
+    for index in 0..30 {
+        let faucet = generate(Category::Faucet, index, 4);
+        for joint in &faucet.joints {
+            if faucet.links[joint.child].part_name == "switch" {
+                switches += 1;
+                let up = joint.axis.normalize().z.abs();
+                assert!(up > 0.999 || up < 1e-9, "faucet {index}: {:?}", joint.axis);
+                vertical += usize::from(up > 0.999);
+            }
+        }
+    }
+    assert!(
+        vertical * 4 >= switches * 3 && vertical < switches,
+        "{vertical} of {switches} switches vertical"
+    );
     for category in [
         Category::Bottle,
         Category::Bucket,

@@ -33,16 +33,22 @@ pub fn faucet(id: String, rng: &mut impl Rng) -> SyntheticObject {
     }
     let lever_l = rng.random_range(0.05..0.1);
     if rng.random_bool(0.6) {
-        // One lever on top, lifting about y.
+        // One lever on top. PartNet-Mobility's levers mostly swing about the vertical column (hot to cold);
+        // some lift about a horizontal axis.
         let lever = cuboid([-lever_l, -0.008, h], [0.0, 0.008, h + 0.015]);
+        let axis = if rng.random_bool(0.7) {
+            [0.0, 0.0, 1.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
         object.add(
             0,
             "switch",
-            Mount::revolute([0.0, 0.0, h], [0.0, 1.0, 0.0], rng.random_range(0.6..1.2)),
+            Mount::revolute([0.0, 0.0, h], axis, rng.random_range(0.6..1.6)),
             lever,
         );
     } else {
-        // Two handles on the sides, each turning about its own y-directed stem.
+        // Two handles on the sides, each turning about its own vertical stem, as PartNet-Mobility's do.
         for side in [-1.0, 1.0] {
             let y = side * (r + 0.04);
             let handle = boxes(&[
@@ -57,7 +63,7 @@ pub fn faucet(id: String, rng: &mut impl Rng) -> SyntheticObject {
                 "switch",
                 Mount::revolute(
                     [0.0, y, 0.05],
-                    [0.0, side, 0.0],
+                    [0.0, 0.0, side],
                     std::f64::consts::FRAC_PI_2,
                 ),
                 handle,

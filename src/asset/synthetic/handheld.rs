@@ -173,12 +173,30 @@ pub fn camera(id: String, rng: &mut impl Rng) -> SyntheticObject {
         [false, true],
     );
     if rng.random_bool(0.6) {
-        object.add(
+        let lens = object.add(
             0,
             "lens",
             Mount::continuous([d / 2.0, 0.0, h / 2.0], [1.0, 0.0, 0.0]),
             lens,
         );
+        if rng.random_bool(0.4) {
+            // A cap on the lens's front, sliding off along its axis: PartNet-Mobility's camera `lid`.
+            let front = d / 2.0 + lens_l;
+            let cap = prism(
+                0,
+                [0.0, 0.0, h / 2.0],
+                [front, front + 0.004],
+                [r * 0.92, r * 0.92],
+                14,
+                [true, true],
+            );
+            object.add(
+                lens,
+                "lid",
+                Mount::prismatic([front, 0.0, h / 2.0], [1.0, 0.0, 0.0], 0.01),
+                cap,
+            );
+        }
     } else {
         // The lens is part of the body.
         object.links[0].mesh.merge(&lens);

@@ -189,7 +189,7 @@ impl Category {
             Category::Scissors => &["leg"],
             Category::Remote => &["remote_base", "button"],
             Category::Keyboard => &["keyboard_base", "key"],
-            Category::Camera => &["camera_body", "lens", "button", "knob"],
+            Category::Camera => &["camera_body", "lens", "lid", "button", "knob"],
             Category::Faucet => &["faucet_base", "switch", "spout"],
             Category::Window => &["window_frame", "rotation_window", "translation_window"],
             Category::Switch => &["switch_frame", "toggle_button"],
