@@ -37,8 +37,6 @@ use crate::eval::metrics::{JointAxis, ObjectPrediction, snap_joint_axes};
 use crate::eval::turns::{average_turned, turn_angles, turn_vector};
 use crate::graph::{JointType, NameTable, candidate_pairs};
 use crate::model::dvae::{DiscreteVae, OutputRows};
-use crate::model::edge_update::{CONF, STATE, TYPE};
-use crate::model::joint_axis::JOINT_AXIS_DIM;
 use crate::model::mpnn::Mpnn;
 use crate::model::pooling::ChamferPooling;
 use crate::train::gnn::{Features, GnnTrainingConfig, cloud_features};
@@ -336,28 +334,12 @@ impl Decomposer {
             Tensor::from_data(TensorData::new(edge_index, [2, edges]), &self.device),
             pair_tensor,
         );
-        let chi = host(out.chi);
-        Ok(ObjectPrediction {
-            lang: host(out.lang),
-            conf_logit: chi.chunks(5).map(|r| r[CONF]).collect(),
-            type_logits: chi
-                .chunks(5)
-                .map(|r| [r[TYPE.start], r[TYPE.start + 1]])
-                .collect(),
-            states: chi
-                .chunks(5)
-                .map(|r| [r[STATE.start], r[STATE.start + 1]])
-                .collect(),
-            joint_axis: out
-                .joint_axis
-                .map(|t| {
-                    host(t)
-                        .chunks(JOINT_AXIS_DIM)
-                        .map(JointAxis::from_row)
-                        .collect()
-                })
-                .unwrap_or_default(),
-        })
+        let axis = out.joint_axis.map(host).unwrap_or_default();
+        Ok(ObjectPrediction::from_rows(
+            host(out.lang),
+            &host(out.chi),
+            &axis,
+        ))
     }
 
     /// A reading of `input` as probabilities, with the axes read off the parts where the model snaps them.

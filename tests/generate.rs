@@ -300,7 +300,11 @@ fn the_real_categories_have_partnet_mobilitys_part_counts_and_trees() {
             if faucet.links[joint.child].part_name == "switch" {
                 switches += 1;
                 let up = joint.axis.normalize().z.abs();
-                assert!(up > 0.999 || up < 1e-9, "faucet {index}: {:?}", joint.axis);
+                assert!(
+                    !(1e-9..=0.999).contains(&up),
+                    "faucet {index}: {:?}",
+                    joint.axis
+                );
                 vertical += usize::from(up > 0.999);
             }
         }

@@ -8,6 +8,8 @@ use crate::cloud::{
     hinge_pivot, joint_axis_candidates, nearest_direction, part_directions, points_by_part,
 };
 use crate::graph::{GraphSample, JointType, NameTable, pair_index};
+use crate::model::edge_update::{CONF, JOINT_VECTOR_DIM, STATE, TYPE};
+use crate::model::joint_axis::JOINT_AXIS_DIM;
 
 /// The model's answer for one object, on the host, in the sample's node and pair order.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +24,26 @@ pub struct ObjectPrediction {
     pub states: Vec<[f32; 2]>,
     /// [num_edges]: the joint axis head's answer, or empty for a model without it.
     pub joint_axis: Vec<JointAxis>,
+}
+
+impl ObjectPrediction {
+    /// From the network's rows for one object: its nodes' name embeddings, its pairs' joint vectors χ
+    /// ([`JOINT_VECTOR_DIM`] each) and the joint axis head's rows (none without the head).
+    pub fn from_rows(lang: Vec<f32>, chi: &[f32], axis: &[f32]) -> Self {
+        let rows = || chi.chunks(JOINT_VECTOR_DIM);
+        Self {
+            lang,
+            conf_logit: rows().map(|r| r[CONF]).collect(),
+            type_logits: rows().map(|r| [r[TYPE.start], r[TYPE.start + 1]]).collect(),
+            states: rows()
+                .map(|r| [r[STATE.start], r[STATE.start + 1]])
+                .collect(),
+            joint_axis: axis
+                .chunks(JOINT_AXIS_DIM)
+                .map(JointAxis::from_row)
+                .collect(),
+        }
+    }
 }
 
 /// One pair's joint axis, pivot and range span, in the cloud's frame and units.

@@ -25,12 +25,11 @@ use crate::cloud::{
 use crate::error::Error;
 use crate::eval::batch_metrics::{BatchFigures, batch_figures};
 use crate::eval::metrics::{
-    DecompositionMetrics, JointAxis, MetricsAccumulator, ObjectPrediction, snap_hinge_pivots,
-    snap_joint_axes,
+    DecompositionMetrics, MetricsAccumulator, ObjectPrediction, snap_hinge_pivots, snap_joint_axes,
 };
 use crate::eval::turns::average_turned;
 use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTable};
-use crate::model::edge_update::{CONF, STATE, TYPE};
+use crate::model::edge_update::JOINT_VECTOR_DIM;
 use crate::model::joint_axis::JOINT_AXIS_DIM;
 use crate::model::loss::{
     AxisTargets, LossTargets, LossWeights, NAME_TEMPERATURE, NameTargets, decomposition_loss,
@@ -699,27 +698,12 @@ pub fn predict_gnn(
         for item in chunk {
             let s = &item.sample;
             let e = s.num_edges();
-            let rows = &chi[edge * 5..(edge + e) * 5];
-            predictions.push(ObjectPrediction {
-                lang: lang[node * name_dim..(node + s.num_nodes) * name_dim].to_vec(),
-                conf_logit: rows.chunks(5).map(|r| r[CONF]).collect(),
-                type_logits: rows
-                    .chunks(5)
-                    .map(|r| [r[TYPE.start], r[TYPE.start + 1]])
-                    .collect(),
-                states: rows
-                    .chunks(5)
-                    .map(|r| [r[STATE.start], r[STATE.start + 1]])
-                    .collect(),
-                joint_axis: axis
-                    .get(edge * JOINT_AXIS_DIM..(edge + e) * JOINT_AXIS_DIM)
-                    .map(|rows| {
-                        rows.chunks(JOINT_AXIS_DIM)
-                            .map(JointAxis::from_row)
-                            .collect()
-                    })
+            predictions.push(ObjectPrediction::from_rows(
+                lang[node * name_dim..(node + s.num_nodes) * name_dim].to_vec(),
+                &chi[edge * JOINT_VECTOR_DIM..(edge + e) * JOINT_VECTOR_DIM],
+                axis.get(edge * JOINT_AXIS_DIM..(edge + e) * JOINT_AXIS_DIM)
                     .unwrap_or_default(),
-            });
+            ));
             node += s.num_nodes;
             edge += e;
         }
