@@ -29,12 +29,12 @@ use burn::prelude::*;
 
 use crate::cloud::{
     PAIR_GEOMETRY_DIM, hinge_pivot, normalize_cloud, part_seeded_fps, points_by_part,
-    principal_heading, turn_about_z,
+    principal_heading, turn_about_z, turn_vector,
 };
 use crate::error::{Error, Result};
 use crate::eval::arborescence::decode_parents;
-use crate::eval::metrics::{JointAxis, ObjectPrediction, snap_joint_axes};
-use crate::eval::turns::{average_turned, turn_angles, turn_vector};
+use crate::eval::metrics::{JointAxis, ObjectPrediction, sigmoid, snap_joint_axes};
+use crate::eval::turns::{average_turned, turn_angles};
 use crate::graph::{JointType, NameTable, candidate_pairs};
 use crate::model::dvae::{DiscreteVae, OutputRows};
 use crate::model::mpnn::Mpnn;
@@ -358,11 +358,7 @@ impl Decomposer {
         }
         Prediction {
             lang: reading.lang,
-            confidence: reading
-                .conf_logit
-                .iter()
-                .map(|&x| 1.0 / (1.0 + (-x).exp()))
-                .collect(),
+            confidence: reading.conf_logit.iter().map(|&x| sigmoid(x)).collect(),
             type_probs: reading
                 .type_logits
                 .iter()
@@ -452,12 +448,12 @@ pub struct PreparedCloud {
 impl PreparedCloud {
     /// A direction of the prepared cloud's frame in the input's.
     pub fn to_input_direction(&self, v: [f32; 3]) -> [f32; 3] {
-        turn_about_z(&[v], self.heading)[0]
+        turn_vector(v, self.heading)
     }
 
     /// A point of the prepared cloud's frame in the input's.
     pub fn to_input_point(&self, p: [f32; 3]) -> [f32; 3] {
-        let q = turn_about_z(&[p], self.heading)[0];
+        let q = turn_vector(p, self.heading);
         std::array::from_fn(|a| (self.centre[a] + self.scale * f64::from(q[a])) as f32)
     }
 }
@@ -471,9 +467,7 @@ impl PreparedCloud {
     pub fn turned(&self, angle: f64) -> Self {
         let mut turned = self.clone();
         if angle != 0.0 {
-            for p in &mut turned.points {
-                *p = turn_vector(*p, angle);
-            }
+            turned.points = turn_about_z(&self.points, angle);
         }
         turned
     }

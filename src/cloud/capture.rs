@@ -324,11 +324,16 @@ pub fn principal_heading(points: &[[f32; 3]]) -> f64 {
 /// `points` turned by `angle` radians about z.
 pub fn turn_about_z(points: &[[f32; 3]], angle: f64) -> Vec<[f32; 3]> {
     let (c, s) = (angle.cos(), angle.sin());
-    points
-        .iter()
-        .map(|p| {
-            let (x, y) = (f64::from(p[0]), f64::from(p[1]));
-            [(c * x - s * y) as f32, (s * x + c * y) as f32, p[2]]
-        })
-        .collect()
+    points.iter().map(|&p| turned_by(p, c, s)).collect()
+}
+
+/// One point or direction turned by `angle` radians about z.
+pub fn turn_vector(v: [f32; 3], angle: f64) -> [f32; 3] {
+    turned_by(v, angle.cos(), angle.sin())
+}
+
+/// `p` turned about z by the angle whose cosine and sine are `c` and `s`.
+fn turned_by(p: [f32; 3], c: f64, s: f64) -> [f32; 3] {
+    let (x, y) = (f64::from(p[0]), f64::from(p[1]));
+    [(c * x - s * y) as f32, (s * x + c * y) as f32, p[2]]
 }

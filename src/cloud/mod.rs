@@ -12,7 +12,7 @@ mod surface;
 
 pub use capture::{
     CaptureConfig, LabeledCloud, RigidCapture, SurfaceModel, normalize_cloud, principal_heading,
-    turn_about_z,
+    turn_about_z, turn_vector,
 };
 pub use chamfer_floor::{ChamferFloor, chamfer_floor};
 pub use fps::{farthest_point_sampling, part_seeded_fps};

@@ -174,7 +174,8 @@ pub struct DecompositionMetrics {
     pub pivot_err_cm: Option<f64>,
 }
 
-fn sigmoid(z: f32) -> f32 {
+/// The logistic function, for confidence logits read on the host.
+pub fn sigmoid(z: f32) -> f32 {
     1.0 / (1.0 + (-z).exp())
 }
 

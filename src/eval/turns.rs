@@ -6,6 +6,7 @@ use std::f64::consts::TAU;
 use nalgebra::{Matrix3, Vector3};
 
 use super::metrics::{JointAxis, ObjectPrediction};
+use crate::cloud::turn_about_z;
 use crate::graph::{GraphDataset, GraphSample};
 
 /// The headings of `turns` readings, a whole turn apart divided evenly: 0, 2π/turns, ….
@@ -15,19 +16,12 @@ pub fn turn_angles(turns: usize) -> Vec<f64> {
         .collect()
 }
 
-/// `v` turned by `angle` radians about z.
-pub fn turn_vector(v: [f32; 3], angle: f64) -> [f32; 3] {
-    let (c, s) = (angle.cos(), angle.sin());
-    let (x, y) = (f64::from(v[0]), f64::from(v[1]));
-    [(c * x - s * y) as f32, (s * x + c * y) as f32, v[2]]
-}
+pub use crate::cloud::turn_vector;
 
 /// `sample` with its cloud, axes and pivots turned by `angle` about z (the normalised cloud's centre, the origin).
 pub fn turned_sample(sample: &GraphSample, angle: f64) -> GraphSample {
     let mut turned = sample.clone();
-    for p in &mut turned.points {
-        *p = turn_vector(*p, angle);
-    }
+    turned.points = turn_about_z(&sample.points, angle);
     for edge in &mut turned.edges {
         edge.axis = edge.axis.map(|a| turn_vector(a, angle));
         edge.pivot = edge.pivot.map(|p| turn_vector(p, angle));
