@@ -89,17 +89,16 @@ fn time(repeats: Repeats, device: Option<&Device>, mut f: impl FnMut()) -> f64 {
     start.elapsed().as_secs_f64() / repeats.timed.max(1) as f64
 }
 
-/// Seconds per optimiser step (`loss`, backward, Adam) of `model`, as [`time`] counts them. The model is moved
-/// through each step, as the Learner does: a clone kept the old weights alive, so the optimiser copied every
-/// parameter where it would update it in place.
+/// Seconds per optimiser step (`loss`, backward, Adam) of `model`, as [`time`] counts them. The step is taken on
+/// a clone while the model itself stays alive until it returns, as Burn's Learner does
+/// (`self.model = self.model().optimize(..)`), so the optimiser meets every parameter shared, as in `train`.
 fn time_steps<M: Module>(repeats: Repeats, model: M, loss: impl Fn(&M) -> Tensor<1>) -> f64 {
     let device = model.devices().first().cloned().unwrap_or_default();
-    let mut model = Some(model);
+    let mut model = model;
     let mut optim = crate::ops::adam_optimizer(&AdamConfig::new());
     time(repeats, Some(&device), || {
-        let m = model.take().expect("every step puts the model back");
-        let grads = GradientsParams::from_grads(loss(&m).backward(), &m);
-        model = Some(optim.step(1e-3, m, grads));
+        let grads = GradientsParams::from_grads(loss(&model).backward(), &model);
+        model = optim.step(1e-3, model.clone(), grads);
     })
 }
 

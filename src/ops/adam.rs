@@ -3,12 +3,49 @@
 //! Burn's Adam is twelve tensor ops per parameter, each a pass over memory and an allocation. On these small
 //! networks that was a fifth of a training step. This is the same update, the same state (so records load either
 //! way), run on the host buffers that the CPU backends hand out without copying when they hold the only reference.
+//!
+//! The Learner steps a clone of its model (`Learner::optimizer_step` calls `self.model().optimize(..)`), so every
+//! parameter arrives shared and must be copied. ndarray's `into_data` copies a shared array element by element
+//! through its n-dimensional iterator, which was a fifth of a `configs/partnet.json` GNN step;
+//! [`UnsharedBackend::unshared`] makes that copy one `memcpy` first.
 
+// Burn 0.22 marks ndarray deprecated in favour of flex; the user asked for ndarray, so both get the op.
+#![allow(deprecated)]
+
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Dispatch, Flex, NdArray, backend_extension};
 use burn::optim::{
     AdamConfig, AdamState, AdaptiveMomentumState, LearningRate, ModuleOptimizer, Optimizer,
 };
 use burn::prelude::*;
 use burn::tensor::DType;
+
+use super::host::HostBuffers;
+
+#[backend_extension(NdArray, Flex)]
+pub trait UnsharedBackend: Backend {
+    /// `tensor` with a buffer no other tensor holds: itself when it has one, else a row-major copy.
+    fn unshared(tensor: FloatTensor<Self>) -> FloatTensor<Self>;
+}
+
+impl UnsharedBackend for NdArray {
+    fn unshared(tensor: FloatTensor<Self>) -> FloatTensor<Self> {
+        <Self as HostBuffers>::unshared(tensor)
+    }
+}
+
+impl UnsharedBackend for Flex {
+    fn unshared(tensor: FloatTensor<Self>) -> FloatTensor<Self> {
+        <Self as HostBuffers>::unshared(tensor)
+    }
+}
+
+/// [`UnsharedBackend::unshared`] on a tensor of a backend with host buffers.
+fn unshared<const D: usize>(tensor: Tensor<D>) -> Tensor<D> {
+    Tensor::from_dispatch(<Dispatch as UnsharedBackend>::unshared(
+        tensor.into_dispatch(),
+    ))
+}
 
 /// The optimizer `config` asks for: [`FusedAdam`] where it computes the same update as Burn's Adam, Burn's Adam
 /// otherwise (AMSGrad, weight decay, or a config that does not read back).
@@ -98,15 +135,16 @@ impl Optimizer for FusedAdam {
         let (time, m, v) = match state {
             Some(s) => (
                 s.momentum.time + 1,
-                s.momentum.moment_1.into_data(),
-                s.momentum.moment_2.into_data(),
+                unshared(s.momentum.moment_1).into_data(),
+                unshared(s.momentum.moment_2).into_data(),
             ),
             None => {
                 let zeros = Tensor::<D>::zeros(shape, &device).into_data();
                 (1, zeros.clone(), zeros)
             }
         };
-        let (mut p, g, mut m, mut v) = (tensor.into_data(), grad.into_data(), m, v);
+        let (mut p, g) = (unshared(tensor).into_data(), unshared(grad).into_data());
+        let (mut m, mut v) = (m, v);
         let (Ok(ps), Ok(gs), Ok(ms), Ok(vs)) = (
             p.as_mut_slice::<f32>(),
             g.as_slice::<f32>(),
@@ -173,17 +211,36 @@ mod tests {
     }
 
     /// `steps` steps of `optim` on a fixed input, the gradient's scale changing each step.
-    fn train(optim: &mut ModuleOptimizer, mut model: Linear, steps: &[f32]) -> Linear {
+    fn train(optim: &mut ModuleOptimizer, model: Linear, steps: &[f32]) -> Linear {
+        train_keeping(optim, model, steps, false)
+    }
+
+    /// [`train`]; with `keep`, a clone of the model is held through every step, as the Learner holds one, and
+    /// must come out of the step unchanged.
+    fn train_keeping(
+        optim: &mut ModuleOptimizer,
+        mut model: Linear,
+        steps: &[f32],
+        keep: bool,
+    ) -> Linear {
         let device = model.weight.val().device();
         let width = model.weight.dims()[0];
-        let values = (0..2 * width)
+        let inputs = (0..2 * width)
             .map(|i| ((i * 7 % 11) as f32 - 5.0) / 4.0)
             .collect();
-        let input = Tensor::<2>::from_data(TensorData::new(values, [2, width]), &device);
+        let input = Tensor::<2>::from_data(TensorData::new(inputs, [2, width]), &device);
         for &scale in steps {
             let loss = model.forward(input.clone()).powi_scalar(2).sum() * scale;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
+            let kept = keep.then(|| (model.clone(), values(&model)));
             model = optim.step(1e-2, model, grads);
+            if let Some((kept, before)) = kept {
+                assert_eq!(
+                    values(&kept),
+                    before,
+                    "the step wrote into a buffer the clone shares"
+                );
+            }
         }
         model
     }
@@ -218,6 +275,51 @@ mod tests {
                 assert_ne!(values(&ours), values(&model), "the weights moved");
             }
         }
+    }
+
+    #[test]
+    fn fused_adam_steps_a_model_whose_clone_is_kept_as_burns_adam_does() {
+        for choice in [
+            crate::device::DeviceChoice::Ndarray,
+            crate::device::DeviceChoice::Flex,
+        ] {
+            for (input, output) in [(3, 4), (256, 160)] {
+                let device = choice.device().autodiff();
+                let model = LinearConfig::new(input, output).init(&device);
+                let steps = [1.0, -0.5, 0.2];
+                let config = AdamConfig::new().with_epsilon(1e-6);
+                let burns = train(&mut config.init(), model.clone(), &steps);
+                let ours = train_keeping(&mut adam_optimizer(&config), model.clone(), &steps, true);
+                close(&values(&ours), &values(&burns));
+            }
+        }
+    }
+
+    #[test]
+    fn a_shared_ndarray_buffer_is_copied_once_and_an_unshared_one_kept() {
+        use burn::backend::ndarray::NdArrayTensor;
+        let buffer = |t: &NdArrayTensor| match t {
+            NdArrayTensor::F32(storage) => (storage.view().as_ptr(), storage.is_unique()),
+            _ => unreachable!("an f32 tensor"),
+        };
+        let tensor =
+            NdArrayTensor::from_data(TensorData::new(vec![1.0f32, -2.0, 3.0, 0.5], [2, 2]));
+        let (pointer, unique) = buffer(&tensor);
+        assert!(unique);
+        let kept = tensor.clone();
+        let copy = <NdArray as HostBuffers>::unshared(tensor);
+        assert!(buffer(&copy).1, "the copy holds its own buffer");
+        assert_ne!(buffer(&copy).0, pointer);
+        let values = |t: &NdArrayTensor| NdArray::with_values(t, |_, v| v.to_vec());
+        assert_eq!(values(&copy), values(&kept));
+        drop(kept);
+        let (copy_pointer, _) = buffer(&copy);
+        let same = <NdArray as HostBuffers>::unshared(copy);
+        assert_eq!(
+            buffer(&same),
+            (copy_pointer, true),
+            "a buffer of its own is not copied"
+        );
     }
 
     #[test]

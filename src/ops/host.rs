@@ -32,6 +32,9 @@ pub trait HostBuffers: Backend {
     /// Calls `f` with the tensor's shape and values in row-major order.
     fn with_values<R>(tensor: &FloatTensor<Self>, f: impl FnOnce(&[usize], &[f32]) -> R) -> R;
     fn from_values(values: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Self>;
+    /// `tensor` with a buffer no other tensor holds, so that `into_data` hands its values out without a copy:
+    /// itself when it has one, else a row-major copy made in one pass.
+    fn unshared(tensor: FloatTensor<Self>) -> FloatTensor<Self>;
 }
 
 /// A row-major f32 copy, for buffers of another dtype or layout. A CPU backend's read cannot fail; if one did,
@@ -61,6 +64,10 @@ impl HostBuffers for Flex {
     fn from_values(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
         FlexTensor::from_data(TensorData::new(values, shape))
     }
+    /// Flex's own `into_data` copies a shared buffer with one `memcpy`, so it is left to do that.
+    fn unshared(tensor: FlexTensor) -> FlexTensor {
+        tensor
+    }
 }
 
 impl HostBuffers for NdArray {
@@ -76,6 +83,18 @@ impl HostBuffers for NdArray {
     }
     fn from_values(values: Vec<f32>, shape: Vec<usize>) -> NdArrayTensor {
         NdArrayTensor::from_data(TensorData::new(values, shape))
+    }
+    /// ndarray's `into_data` copies a shared array through its n-dimensional iterator, element by element.
+    fn unshared(tensor: NdArrayTensor) -> NdArrayTensor {
+        if let NdArrayTensor::F32(storage) = &tensor
+            && !storage.is_unique()
+        {
+            let view = storage.view();
+            if let Some(values) = view.as_slice() {
+                return Self::from_values(values.to_vec(), view.shape().to_vec());
+            }
+        }
+        tensor
     }
 }
 
