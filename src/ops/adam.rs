@@ -132,7 +132,7 @@ impl Optimizer for FusedAdam {
         }
         let device = tensor.device();
         let shape = tensor.shape();
-        let (time, m, v) = match state {
+        let (time, mut m, mut v) = match state {
             Some(s) => (
                 s.momentum.time + 1,
                 unshared(s.momentum.moment_1).into_data(),
@@ -144,7 +144,6 @@ impl Optimizer for FusedAdam {
             }
         };
         let (mut p, g) = (unshared(tensor).into_data(), unshared(grad).into_data());
-        let (mut m, mut v) = (m, v);
         let (Ok(ps), Ok(gs), Ok(ms), Ok(vs)) = (
             p.as_mut_slice::<f32>(),
             g.as_slice::<f32>(),
@@ -252,14 +251,18 @@ mod tests {
         }
     }
 
+    /// With `keep`, a clone of the model is held through every step, as the Learner holds one.
     #[test]
-    fn fused_adam_takes_burns_adam_steps() {
+    fn fused_adam_takes_burns_adam_steps_with_and_without_a_kept_clone() {
         for choice in [
             crate::device::DeviceChoice::Ndarray,
             crate::device::DeviceChoice::Flex,
         ] {
             // A weight small enough for one loop and one that is split over two threads.
-            for (input, output) in [(3, 4), (256, 160)] {
+            for ((input, output), keep) in [(3, 4), (256, 160)]
+                .into_iter()
+                .flat_map(|size| [(size, false), (size, true)])
+            {
                 let device = choice.device().autodiff();
                 let model = LinearConfig::new(input, output).init(&device);
                 let steps = [1.0, 0.3, -2.0, 0.01, 1.0];
@@ -269,28 +272,11 @@ mod tests {
                     .num_threads(2)
                     .build()
                     .unwrap();
-                let ours =
-                    pool.install(|| train(&mut adam_optimizer(&config), model.clone(), &steps));
+                let ours = pool.install(|| {
+                    train_keeping(&mut adam_optimizer(&config), model.clone(), &steps, keep)
+                });
                 close(&values(&ours), &values(&burns));
                 assert_ne!(values(&ours), values(&model), "the weights moved");
-            }
-        }
-    }
-
-    #[test]
-    fn fused_adam_steps_a_model_whose_clone_is_kept_as_burns_adam_does() {
-        for choice in [
-            crate::device::DeviceChoice::Ndarray,
-            crate::device::DeviceChoice::Flex,
-        ] {
-            for (input, output) in [(3, 4), (256, 160)] {
-                let device = choice.device().autodiff();
-                let model = LinearConfig::new(input, output).init(&device);
-                let steps = [1.0, -0.5, 0.2];
-                let config = AdamConfig::new().with_epsilon(1e-6);
-                let burns = train(&mut config.init(), model.clone(), &steps);
-                let ours = train_keeping(&mut adam_optimizer(&config), model.clone(), &steps, true);
-                close(&values(&ours), &values(&burns));
             }
         }
     }
