@@ -10,7 +10,7 @@ use artigraph::device::DeviceChoice;
 use artigraph::eval::evaluate::{ablation_iterations, evaluate_run, evaluate_run_split};
 use artigraph::graph::NameTable;
 use artigraph::train::run::{
-    RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
+    HeldOut, RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
     ensure_tokenizer, save_run_config,
 };
 use artigraph::train::timings::read_timings;
@@ -85,7 +85,7 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     let row = evaluate_run(&run, &d).unwrap();
     assert_eq!(json(&row.metrics), json(&metrics));
     assert!(row.samples > 0 && row.objects > 0);
-    let split = evaluate_run_split(&run, true, &d).unwrap();
+    let split = evaluate_run_split(&run, HeldOut::Test, true, &d).unwrap();
     assert_eq!(split.rows.len(), 2);
     assert_eq!(json(&split.rows[1].metrics), json(&by_category[0].metrics));
     assert_eq!(split.rows[1].label, by_category[0].category);
@@ -108,6 +108,13 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
         json(&evaluate_run(&run, &d).unwrap().metrics),
         json(&turned_metrics)
     );
+    // The validation split reads the same way, on its own clouds, its further turns encoded on first use.
+    assert!(!run.join("embeddings/valid-turn1of3.f32").exists());
+    let valid = evaluate_run_split(&run, HeldOut::Valid, false, &d).unwrap();
+    assert!(run.join("embeddings/valid-turn2of3.f32").exists());
+    let own = &valid.rows[0];
+    assert!(own.samples > 0 && own.samples == parts.splits.valid.samples.len());
+    assert!(own.label.ends_with("(validation split)"), "{}", own.label);
     save_run_config(&config).unwrap();
 
     // From other code: labels are arbitrary integers and come back as given.

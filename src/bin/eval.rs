@@ -12,7 +12,7 @@ use artigraph::eval::evaluate::{
 };
 use artigraph::eval::report::{confusions_markdown, rows_json, table1_markdown};
 use artigraph::eval::table3::{Table3Config, ablation_categories, table3_markdown};
-use artigraph::train::run::RunConfig;
+use artigraph::train::run::{HeldOut, RunConfig};
 use clap::{Parser, ValueEnum};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -73,6 +73,10 @@ struct Args {
     /// (default: the run's test split as it was trained, `--data` at the objects' own heading).
     #[arg(long, value_enum)]
     yaw: Option<Yaw>,
+    /// Without `--data`: the run's test split, or its validation split, on which reading choices are tuned
+    /// (its further turns are encoded on first use, beside the test split's).
+    #[arg(long, value_enum, default_value = "test")]
+    split: HeldOut,
     /// Also write the rows as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -142,8 +146,12 @@ fn run(args: Args) -> Result<()> {
             None => {
                 let (rows, confusions, file) = match args.yaw {
                     None => {
-                        let split = evaluate_run_split(&args.run, true, &device)?;
-                        (split.rows, split.confusions, "eval.md")
+                        let split = evaluate_run_split(&args.run, args.split, true, &device)?;
+                        let file = match args.split {
+                            HeldOut::Test => "eval.md",
+                            HeldOut::Valid => "eval-valid.md",
+                        };
+                        (split.rows, split.confusions, file)
                     }
                     Some(yaw) => {
                         let turned = yaw == Yaw::Random;

@@ -17,7 +17,8 @@ use crate::train::dvae::group_dataset;
 use crate::train::embeddings::encode_parts;
 use crate::train::gnn::{PartDataset, accumulate_turned};
 use crate::train::run::{
-    RunConfig, TrainedRun, category_metrics, ensure_gnn_in, ensure_part_embeddings, features_of,
+    HeldOut, RunConfig, TrainedRun, category_metrics, ensure_gnn_in, ensure_part_embeddings_with,
+    features_of,
 };
 
 pub use crate::graph::SkippedObject;
@@ -34,27 +35,35 @@ pub struct DataEvaluation {
 
 /// The run's test-split metrics (what `train` wrote to `metrics.json`), recomputed from its checkpoints.
 pub fn evaluate_run(run_dir: &Path, device: &Device) -> crate::Result<ReportRow> {
-    Ok(evaluate_run_split(run_dir, false, device)?.rows.remove(0))
+    Ok(evaluate_run_split(run_dir, HeldOut::Test, false, device)?
+        .rows
+        .remove(0))
 }
 
-/// [`evaluate_run`]'s row, then with `by_category` one row per category (what `train` wrote to
-/// `metrics_by_category.json`), and the test split's misread part names, the most frequent first.
+/// [`evaluate_run`]'s row for `split`, then with `by_category` one row per category (on the test split, what
+/// `train` wrote to `metrics_by_category.json`), and the split's misread part names, the most frequent first.
 pub fn evaluate_run_split(
     run_dir: &Path,
+    split: HeldOut,
     by_category: bool,
     device: &Device,
 ) -> crate::Result<DataEvaluation> {
     let run = TrainedRun::load(run_dir, device)?;
     let config = &run.config;
-    let parts = ensure_part_embeddings(config, &run.tokenizer, device)?;
+    let valid = split == HeldOut::Valid;
+    let parts = ensure_part_embeddings_with(config, &run.tokenizer, device, valid)?;
     let features = features_of(config, &config.gnn)?;
-    let views = parts.test_views(features);
+    let views = parts.views(split, features);
     let table = Arc::new(run.names);
     let acc = accumulate_turned(&run.gnn, &views, table.clone(), device);
+    let (name, data) = match split {
+        HeldOut::Test => ("test", &parts.splits.test),
+        HeldOut::Valid => ("validation", &parts.splits.valid),
+    };
     let mut rows = vec![ReportRow {
-        label: format!("{} (test split)", run_dir.display()),
+        label: format!("{} ({name} split)", run_dir.display()),
         group: None,
-        objects: count_objects(&parts.splits.test),
+        objects: count_objects(data),
         samples: views[0].1.items.len(),
         metrics: acc.summary(),
     }];

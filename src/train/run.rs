@@ -365,18 +365,37 @@ pub struct PartData {
     /// ψ of the test split turned by each further angle of `gnn.model.turns` ([`crate::eval::turns`]), in
     /// turn order after the first (none for one reading).
     pub test_turns: Vec<(f64, PartEmbeddings)>,
+    /// The same for the validation split, made only on request ([`ensure_part_embeddings_with`]): training
+    /// never reads it, and the choices a reading makes (the snaps) are tuned on it.
+    pub valid_turns: Vec<(f64, PartEmbeddings)>,
+}
+
+/// Which held-out split an evaluation reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum HeldOut {
+    /// The split the reported figures come from.
+    #[default]
+    Test,
+    /// The split reading choices are tuned on, so that the test split stays unseen.
+    Valid,
 }
 
 impl PartData {
     /// The test split's readings as the GNN takes them: the split as it stands, then each further turn's.
     pub fn test_views(&self, features: Features) -> Vec<(f64, PartDataset)> {
-        let own = (
-            0.0,
-            PartDataset::new(&self.splits.test, &self.test, features),
-        );
-        std::iter::once(own)
-            .chain(self.test_turns.iter().map(|(angle, psi)| {
-                let turned = turned_dataset(&self.splits.test, *angle);
+        self.views(HeldOut::Test, features)
+    }
+
+    /// A held-out split's readings as the GNN takes them. The validation split's further turns are there only
+    /// when [`ensure_part_embeddings_with`] was asked for them.
+    pub fn views(&self, split: HeldOut, features: Features) -> Vec<(f64, PartDataset)> {
+        let (data, psi, turns) = match split {
+            HeldOut::Test => (&self.splits.test, &self.test, &self.test_turns),
+            HeldOut::Valid => (&self.splits.valid, &self.valid, &self.valid_turns),
+        };
+        std::iter::once((0.0, PartDataset::new(data, psi, features)))
+            .chain(turns.iter().map(|(angle, psi)| {
+                let turned = turned_dataset(data, *angle);
                 (*angle, PartDataset::new(&turned, psi, features))
             }))
             .collect()
@@ -388,6 +407,16 @@ pub fn ensure_part_embeddings(
     config: &RunConfig,
     tokenizer: &DiscreteVae,
     device: &Device,
+) -> crate::Result<PartData> {
+    ensure_part_embeddings_with(config, tokenizer, device, false)
+}
+
+/// [`ensure_part_embeddings`], with the validation split's further turns too when `valid_turns` is set.
+pub fn ensure_part_embeddings_with(
+    config: &RunConfig,
+    tokenizer: &DiscreteVae,
+    device: &Device,
+    valid_turns: bool,
 ) -> crate::Result<PartData> {
     let clock = StageClock::start("parts data");
     let splits = build_reported(config, &config.parts_data, "parts")?;
@@ -412,16 +441,24 @@ pub fn ensure_part_embeddings(
     let (valid, b) = encode("valid", &splits.valid)?;
     let (test, c) = encode("test", &splits.test)?;
     let turns = config.gnn.model.turns.unwrap_or(1);
-    let mut test_turns = Vec::new();
     let mut d = false;
-    for (k, angle) in turn_angles(turns).into_iter().enumerate().skip(1) {
-        let (psi, fresh) = encode(
-            &format!("test-turn{k}of{turns}"),
-            &turned_dataset(&splits.test, angle),
-        )?;
-        test_turns.push((angle, psi));
-        d |= fresh;
-    }
+    let mut turned =
+        |name: &str, data: &GraphDataset| -> crate::Result<Vec<(f64, PartEmbeddings)>> {
+            let mut out = Vec::new();
+            for (k, angle) in turn_angles(turns).into_iter().enumerate().skip(1) {
+                let name = format!("{name}-turn{k}of{turns}");
+                let (psi, fresh) = encode(&name, &turned_dataset(data, angle))?;
+                out.push((angle, psi));
+                d |= fresh;
+            }
+            Ok(out)
+        };
+    let test_turns = turned("test", &splits.test)?;
+    let valid_turns = if valid_turns {
+        turned("valid", &splits.valid)?
+    } else {
+        Vec::new()
+    };
     if a || b || c || d {
         record(&config.run_dir(), &loading)?;
         clock.finish(&config.run_dir(), objects, clouds, false)?;
@@ -432,6 +469,7 @@ pub fn ensure_part_embeddings(
         valid,
         test,
         test_turns,
+        valid_turns,
     })
 }
 
