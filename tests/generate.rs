@@ -268,6 +268,27 @@ fn the_real_categories_have_partnet_mobilitys_part_counts_and_trees() {
     assert_eq!(part_counts(Category::Stapler), (3, 3, 2));
     let names: Vec<&str> = stapler.links.iter().map(|l| l.part_name.as_str()).collect();
     assert_eq!(names, ["stapler_base", "lid", "stapler_body"]);
+    // Some boxes fold a flap in two leaves, the outer hanging from the inner on a parallel fold that the inner
+    // leaf's own hinge does not share, as PartNet-Mobility's 100194 hangs lids from lids.
+    let (_, _, deepest) = part_counts(Category::Box);
+    assert_eq!(deepest, 2);
+    let folded = (0..30)
+        .map(|i| generate(Category::Box, i, 4))
+        .filter(|b| {
+            b.joints.iter().any(|outer| {
+                let Some(inner) = b.joints.iter().find(|j| j.child == outer.parent) else {
+                    return false;
+                };
+                let parallel = outer.axis.normalize().dot(&inner.axis.normalize()) > 0.999;
+                let fold = b.links[outer.child].frame - b.links[inner.child].frame;
+                b.links[outer.child].part_name == "rotation_lid"
+                    && b.links[inner.child].part_name == "rotation_lid"
+                    && parallel
+                    && fold.cross(&inner.axis.normalize()).norm() > 0.02
+            })
+        })
+        .count();
+    assert!((3..20).contains(&folded), "{folded} of 30 boxes folded");
     // A chair: the leg carries five casters swivelling about the vertical, each carrying one or two wheels on
     // a horizontal axle, and the seat rising along the column.
     assert_eq!(part_counts(Category::Chair), (12, 17, 2));

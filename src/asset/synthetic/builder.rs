@@ -29,8 +29,8 @@ pub fn boxes(parts: &[([f64; 3], [f64; 3])]) -> TriMesh {
 /// earlier version wrote into a data folder are written again rather than kept. 2: objects face −x, as
 /// PartNet-Mobility's do, and the real categories joined the paper's six. 3: chairs, and the stapler's top arm
 /// as its `lid`. 4: faucet switches turn about the vertical, as PartNet-Mobility's mostly do, and a camera's lens
-/// may carry a cap (`lid`).
-pub const GENERATOR_VERSION: u32 = 4;
+/// may carry a cap (`lid`). 5: a box's flaps may fold in two leaves, the outer hanging from the inner.
+pub const GENERATOR_VERSION: u32 = 5;
 
 /// Whether `dir` holds a whole object written by this version of the generator: its URDF (written last) and
 /// the `generator_version` of its `meta.json` (none before version 2 wrote one).

@@ -1,5 +1,6 @@
-//! Containers: boxes with lids and flaps, buckets with a swinging handle, bottles with a cap that screws or pulls
-//! off, kitchen pots with a lifting lid, and suitcases with a folding handle. Round bodies are prisms.
+//! Containers: boxes with lids and flaps (some folding in two leaves), buckets with a swinging handle, bottles
+//! with a cap that screws or pulls off, kitchen pots with a lifting lid, and suitcases with a folding handle.
+//! Round bodies are prisms.
 
 use rand::{Rng, RngExt};
 
@@ -17,6 +18,54 @@ fn open_box(x: [f64; 2], y: [f64; 2], h: f64, t: f64) -> crate::asset::TriMesh {
     ])
 }
 
+/// Adds a flap over `span` × `across` (its hinge on `span`'s first end, at height `z`, turning about `axis`) under
+/// `parent`. A flap `folded` in two leaves hangs its outer leaf from the inner one on a parallel fold, as some
+/// of PartNet-Mobility's boxes do (100194 hangs two of its six flaps so): lids that hang from lids.
+#[allow(clippy::too_many_arguments)]
+fn flap(
+    object: &mut SyntheticObject,
+    parent: usize,
+    along_y: bool,
+    span: [f64; 2],
+    across: [f64; 2],
+    z: [f64; 2],
+    axis: [f64; 3],
+    upper: f64,
+    folded: Option<f64>,
+) {
+    let leaf = |from: f64, to: f64| {
+        let (a, b) = (from.min(to), from.max(to));
+        if along_y {
+            cuboid([across[0], a, z[0]], [across[1], b, z[1]])
+        } else {
+            cuboid([a, across[0], z[0]], [b, across[1], z[1]])
+        }
+    };
+    let anchor = |at: f64| {
+        if along_y {
+            [0.0, at, z[0]]
+        } else {
+            [at, 0.0, z[0]]
+        }
+    };
+    let [edge, to] = span;
+    let fold = folded.map(|f| edge + f * (to - edge));
+    let inner = object.add(
+        parent,
+        "rotation_lid",
+        Mount::revolute(anchor(edge), axis, upper),
+        leaf(edge, fold.unwrap_or(to)),
+    );
+    if let Some(fold) = fold {
+        object.add(
+            inner,
+            "rotation_lid",
+            Mount::revolute(anchor(fold), axis, upper),
+            leaf(fold, to),
+        );
+    }
+}
+
 pub fn cardboard_box(id: String, rng: &mut impl Rng) -> SyntheticObject {
     let w = rng.random_range(0.15..0.6);
     let d = rng.random_range(0.15..0.5);
@@ -30,48 +79,43 @@ pub fn cardboard_box(id: String, rng: &mut impl Rng) -> SyntheticObject {
         open_box([x0, x1], [y0, y1], h, t),
     );
     let upper = rng.random_range(1.6..2.6);
-    match rng.random_range(0..3) {
+    let layout = rng.random_range(0..3);
+    // Drawn after the shape, so that a box whose flaps are whole is the one earlier versions made.
+    let folded = rng.random_bool(0.3).then(|| rng.random_range(0.45..0.75));
+    match layout {
         // One lid hinged at the back edge; about −y its front edge lifts.
-        0 => {
-            let lid = cuboid([x0, y0, h], [x1, y1, h + t]);
-            object.add(
-                0,
-                "rotation_lid",
-                Mount::revolute([x0, 0.0, h], [0.0, -1.0, 0.0], upper),
-                lid,
-            );
-        }
-        // Two flaps meeting in the middle, hinged at the side edges.
-        1 => {
-            for (edge, to, axis) in [(y0, 0.0, [1.0, 0.0, 0.0]), (y1, 0.0, [-1.0, 0.0, 0.0])] {
-                let flap = cuboid([x0, edge.min(to), h], [x1, edge.max(to), h + t]);
-                object.add(
-                    0,
-                    "rotation_lid",
-                    Mount::revolute([0.0, edge, h], axis, upper),
-                    flap,
-                );
-            }
-        }
-        // Four flaps, the front and back ones over the side ones.
+        0 => flap(
+            &mut object,
+            0,
+            false,
+            [x0, x1],
+            [y0, y1],
+            [h, h + t],
+            [0.0, -1.0, 0.0],
+            upper,
+            folded,
+        ),
+        // Two flaps meeting in the middle, hinged at the side edges; four adds the front and back ones over them.
         _ => {
-            for (edge, to, axis) in [(y0, 0.0, [1.0, 0.0, 0.0]), (y1, 0.0, [-1.0, 0.0, 0.0])] {
-                let flap = cuboid([x0, edge.min(to), h], [x1, edge.max(to), h + t]);
-                object.add(
+            for (edge, axis) in [(y0, [1.0, 0.0, 0.0]), (y1, [-1.0, 0.0, 0.0])] {
+                let span = [edge, 0.0];
+                flap(
+                    &mut object,
                     0,
-                    "rotation_lid",
-                    Mount::revolute([0.0, edge, h], axis, upper),
-                    flap,
+                    true,
+                    span,
+                    [x0, x1],
+                    [h, h + t],
+                    axis,
+                    upper,
+                    folded,
                 );
             }
-            for (edge, to, axis) in [(x0, 0.0, [0.0, -1.0, 0.0]), (x1, 0.0, [0.0, 1.0, 0.0])] {
-                let flap = cuboid([edge.min(to), y0, h + t], [edge.max(to), y1, h + 2.0 * t]);
-                object.add(
-                    0,
-                    "rotation_lid",
-                    Mount::revolute([edge, 0.0, h + t], axis, upper),
-                    flap,
-                );
+            if layout == 2 {
+                for (edge, axis) in [(x0, [0.0, -1.0, 0.0]), (x1, [0.0, 1.0, 0.0])] {
+                    let (span, z) = ([edge, 0.0], [h + t, h + 2.0 * t]);
+                    flap(&mut object, 0, false, span, [y0, y1], z, axis, upper, None);
+                }
             }
         }
     }
