@@ -56,14 +56,10 @@ pub fn evaluate_run_split(
     let views = parts.views(split, features);
     let table = Arc::new(run.names);
     let acc = accumulate_turned(&run.gnn, &views, table.clone(), device);
-    let (name, data) = match split {
-        HeldOut::Test => ("test", &parts.splits.test),
-        HeldOut::Valid => ("validation", &parts.splits.valid),
-    };
     let mut rows = vec![ReportRow {
-        label: format!("{} ({name} split)", run_dir.display()),
+        label: format!("{} ({} split)", run_dir.display(), split.name()),
         group: None,
-        objects: count_objects(data),
+        objects: count_objects(parts.held_out(split)),
         samples: views[0].1.items.len(),
         metrics: acc.summary(),
     }];

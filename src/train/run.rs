@@ -371,13 +371,22 @@ pub struct PartData {
 }
 
 /// Which held-out split an evaluation reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum HeldOut {
     /// The split the reported figures come from.
-    #[default]
     Test,
     /// The split reading choices are tuned on, so that the test split stays unseen.
     Valid,
+}
+
+impl HeldOut {
+    /// The split's name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            HeldOut::Test => "test",
+            HeldOut::Valid => "validation",
+        }
+    }
 }
 
 impl PartData {
@@ -386,13 +395,22 @@ impl PartData {
         self.views(HeldOut::Test, features)
     }
 
+    /// A held-out split's clouds.
+    pub fn held_out(&self, split: HeldOut) -> &GraphDataset {
+        match split {
+            HeldOut::Test => &self.splits.test,
+            HeldOut::Valid => &self.splits.valid,
+        }
+    }
+
     /// A held-out split's readings as the GNN takes them. The validation split's further turns are there only
     /// when [`ensure_part_embeddings_with`] was asked for them.
     pub fn views(&self, split: HeldOut, features: Features) -> Vec<(f64, PartDataset)> {
-        let (data, psi, turns) = match split {
-            HeldOut::Test => (&self.splits.test, &self.test, &self.test_turns),
-            HeldOut::Valid => (&self.splits.valid, &self.valid, &self.valid_turns),
+        let (psi, turns) = match split {
+            HeldOut::Test => (&self.test, &self.test_turns),
+            HeldOut::Valid => (&self.valid, &self.valid_turns),
         };
+        let data = self.held_out(split);
         std::iter::once((0.0, PartDataset::new(data, psi, features)))
             .chain(turns.iter().map(|(angle, psi)| {
                 let turned = turned_dataset(data, *angle);
