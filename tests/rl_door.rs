@@ -167,7 +167,77 @@ fn panda_kinematics_match_the_published_frames() {
     // One damped-least-squares step moves the TCP by about the asked displacement and keeps the hand's orientation.
     let start = panda::forward(&q).1;
     let dp = Vector3::new(0.01, -0.005, -0.01);
-    let next = panda::forward(&panda::dls_step(&q, dp, &start.rotation, 0.01)).1;
+    let next = panda::forward(&panda::dls_step(&q, dp, &start.rotation, 0.01, 0.0)).1;
     assert!((next.translation.vector - start.translation.vector - dp).norm() < 1e-3);
     assert!((next.rotation * start.rotation.inverse()).angle() < 1e-3);
+}
+
+#[test]
+fn a_step_holds_a_joint_at_its_limit_and_moves_the_hand_with_the_others() {
+    // The base turned to its limit, and a command along the circle it turns on: the base cannot take its share,
+    // so the step is solved again with it held and joint 3 (vertical at this pose too) carries the hand.
+    let mut q = panda::HOME;
+    q[0] = panda::UPPER[0] - 1e-3;
+    let hold = panda::forward(&q).1.rotation;
+    let mut now = q;
+    for _ in 0..5 {
+        let here = panda::forward(&now).1.translation.vector;
+        let along = Vector3::new(-here.y, here.x, 0.0).normalize() * 0.01;
+        let next = panda::dls_step(&now, along, &hold, 0.05, 0.0);
+        for (i, q) in next.iter().enumerate() {
+            assert!(
+                (panda::LOWER[i]..=panda::UPPER[i]).contains(q),
+                "joint {i} at {q} outside its limits"
+            );
+        }
+        assert_eq!(
+            next[0],
+            panda::UPPER[0],
+            "the base was not held at its limit"
+        );
+        let moved = panda::forward(&next).1;
+        let got = moved.translation.vector - here;
+        assert!(
+            (got - along).norm() < 0.2 * along.norm(),
+            "asked {along:?}, moved {got:?}"
+        );
+        assert!((moved.rotation * hold.inverse()).angle() < 0.01);
+        now = next;
+    }
+}
+
+#[test]
+fn a_still_command_draws_the_arm_towards_home_without_moving_the_hand() {
+    let mut q = panda::HOME;
+    q[2] += 0.6;
+    q[0] -= 0.3;
+    let start = panda::forward(&q).1;
+    let home_dist = |q: &[f64; 7]| {
+        q.iter()
+            .zip(panda::HOME)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut now = q;
+    for _ in 0..50 {
+        // The hand is held where it started: the step's target is the start, as the environment's hold is.
+        let here = panda::forward(&now).1.translation.vector;
+        now = panda::dls_step(
+            &now,
+            start.translation.vector - here,
+            &start.rotation,
+            0.05,
+            panda::POSTURE_GAIN,
+        );
+    }
+    let end = panda::forward(&now).1;
+    assert!(
+        home_dist(&now) < 0.6 * home_dist(&q),
+        "{} -> {}",
+        home_dist(&q),
+        home_dist(&now)
+    );
+    assert!((end.translation.vector - start.translation.vector).norm() < 2e-3);
+    assert!((end.rotation * start.rotation.inverse()).angle() < 1e-2);
 }

@@ -70,6 +70,22 @@ fn a_run_resumes_where_it_stopped_and_refuses_another_config() {
     let result = evaluate(&run, 2, &device, true).unwrap();
     assert_eq!(result.trials, 2);
     assert!(result.successes <= 2);
+    // Each door's outcome is kept, and the failures split into doors left latched and doors unlatched.
+    assert_eq!(result.doors.len(), 2);
+    assert_eq!(
+        result
+            .doors
+            .iter()
+            .filter(|d| d.opened_at.is_some())
+            .count(),
+        result.successes
+    );
+    let (latched, unlatched) = result.failures();
+    assert_eq!(latched + unlatched, 2 - result.successes);
+    for d in &result.doors {
+        assert!((0.0..=1.0).contains(&d.at_joint_limit), "{d:?}");
+        assert_eq!(d.unlatched, d.max_handle > 0.5, "{d:?}");
+    }
     // Kept as a shipped run is (the config, the progress and the policy), it is left alone when asked for no
     // more than it has, evaluates, and refuses to train further, saying why.
     let shipped = dir.path().join("shipped");

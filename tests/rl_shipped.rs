@@ -58,6 +58,15 @@ fn every_shipped_run_loads_and_evaluates() {
         let result =
             evaluate(&dir, 1, &device, true).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
         assert_eq!(result.trials, 1);
+        // A door counted open was unlatched and swung past the success angle.
+        let door = &result.doors[0];
+        assert_eq!(door.opened_at.is_some(), result.successes == 1, "{dir:?}");
+        if door.opened_at.is_some() {
+            assert!(
+                door.unlatched && door.max_hinge > config.env.success_angle,
+                "{dir:?}: {door:?}"
+            );
+        }
         assert_eq!(
             result.perception.is_some(),
             config.setting.predicted(),

@@ -70,6 +70,10 @@ enum Command {
         /// With --decomposer: sample the door's surface afresh at every reading instead of posing one capture.
         #[arg(long)]
         resample: bool,
+        /// Writes each door's outcome to this CSV: its seed, the step it opened at, the lever's and the door's
+        /// farthest angles, and the share of steps with a joint at a limit.
+        #[arg(long)]
+        doors: Option<PathBuf>,
     },
     /// Both settings over --seeds, then Table 2 (to stdout and OUT/table2.md, rows in OUT/table2.json).
     Experiment {
@@ -151,6 +155,7 @@ fn main() -> Result<()> {
                 decomposer,
                 read_every,
                 resample,
+                doors,
             } => {
                 let perception = PerceptionConfig {
                     resample,
@@ -160,7 +165,7 @@ fn main() -> Result<()> {
                     Some(dir) => Some(reader_for_run(&run, &dir, Some(perception), &device)?),
                     None => None,
                 };
-                eval_command(&run, trials, reader, &device, quiet)?;
+                eval_command(&run, trials, reader, doors.as_deref(), &device, quiet)?;
             }
             Command::DoorData {
                 out,
@@ -263,10 +268,35 @@ fn eval_command(
     run: &Path,
     trials: usize,
     reader: Option<Reader>,
+    doors: Option<&Path>,
     device: &Device,
     quiet: bool,
 ) -> Result<()> {
     let result = evaluate_with(run, trials, device, quiet, reader)?;
+    let (latched, unlatched) = result.failures();
+    if latched + unlatched > 0 {
+        println!(
+            "not opened: {latched} with the lever never past the latch, {unlatched} unlatched but not swung open"
+        );
+    }
+    if let Some(file) = doors {
+        let mut csv =
+            String::from("seed,opened_at,max_handle_rad,max_hinge_rad,unlatched,at_joint_limit\n");
+        for d in &result.doors {
+            csv += &format!(
+                "{},{},{:.4},{:.4},{},{:.3}\n",
+                d.seed,
+                d.opened_at.map(|s| s.to_string()).unwrap_or_default(),
+                d.max_handle,
+                d.max_hinge,
+                d.unlatched,
+                d.at_joint_limit
+            );
+        }
+        artigraph::atomic::write_atomic(file, csv.as_bytes())?;
+        println!("each door's outcome in {}", file.display());
+    }
+    // Last, as the success rate is the line a check reads.
     println!(
         "success rate {:.1}% ({} of {} randomised doors)",
         100.0 * result.rate(),

@@ -626,7 +626,7 @@ impl DoorEnv {
         });
         let q = self.joint_angles();
         let dp = Vector3::new(a[0] as f64, a[1] as f64, a[2] as f64) * self.config.max_delta;
-        let target = panda::dls_step(&q, dp, &self.hold, 0.05);
+        let target = panda::dls_step(&q, dp, &self.hold, 0.05, panda::POSTURE_GAIN);
         for (i, &t) in target.iter().enumerate() {
             self.set_motor(self.arm[i], JointAxis::AngX, t as f32);
         }

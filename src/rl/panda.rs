@@ -2,7 +2,7 @@
 //! and the damped-least-squares step that turns an end-effector displacement into joint targets, as robosuite's
 //! operational-space controller does for its delta-position actions.
 
-use nalgebra::{Isometry3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Isometry3, Matrix6, SVector, Translation3, UnitQuaternion, Vector3, Vector6};
 use std::f64::consts::FRAC_PI_2;
 
 pub const DOF: usize = 7;
@@ -77,23 +77,62 @@ pub fn jacobian(q: &[f64; DOF]) -> nalgebra::SMatrix<f64, 6, DOF> {
     j
 }
 
+/// How strongly a step draws the arm towards [`HOME`] in the task's null space, per step, as robosuite's OSC
+/// draws its seventh degree of freedom towards the initial joints. Without it the redundant joint drifts until
+/// the door's swing drives the arm into its limits.
+pub const POSTURE_GAIN: f64 = 0.05;
+
 /// Joint targets that move the TCP by `dp` (base frame) towards orientation `target`, by damped least squares
-/// (damping `lambda`), clamped to the joint limits.
+/// (damping `lambda`), drawing the arm towards [`HOME`] in the task's null space by `posture` of the way (the
+/// environment's is [`POSTURE_GAIN`]).
+///
+/// A joint the step would carry past a limit is held at that limit and the step is solved again on the others
+/// (at most once per joint). Clamping afterwards instead lets a held joint keep its share of the motion, so the
+/// hand moves off the command and turns, which is where earlier agents learned to stall.
 pub fn dls_step(
     q: &[f64; DOF],
     dp: Vector3<f64>,
     target: &UnitQuaternion<f64>,
     lambda: f64,
+    posture: f64,
 ) -> [f64; DOF] {
     let (_, tcp) = forward(q);
     let rot_err = (target * tcp.rotation.inverse()).scaled_axis();
     let err = Vector6::new(dp.x, dp.y, dp.z, rot_err.x, rot_err.y, rot_err.z);
     let j = jacobian(q);
-    let jjt = j * j.transpose() + Matrix6::identity() * (lambda * lambda);
-    let dq = match jjt.cholesky() {
-        Some(c) => j.transpose() * c.solve(&err),
-        None => return *q,
-    };
+    let posture = (SVector::<f64, DOF>::from(HOME) - SVector::<f64, DOF>::from(*q)) * posture;
+    let mut free = [true; DOF];
+    // Held joints' displacement up to their limit; zero elsewhere.
+    let mut held = SVector::<f64, DOF>::zeros();
+    let mut dq = SVector::<f64, DOF>::zeros();
+    for _ in 0..=DOF {
+        let mut jf = j;
+        let mut p = posture;
+        for i in (0..DOF).filter(|&i| !free[i]) {
+            jf.column_mut(i).fill(0.0);
+            p[i] = 0.0;
+        }
+        let Some(c) = (jf * jf.transpose() + Matrix6::identity() * (lambda * lambda)).cholesky()
+        else {
+            return *q;
+        };
+        let task = jf.transpose() * c.solve(&(err - j * held));
+        // (I − J⁺J)·p with J⁺ the damped pseudo-inverse: held joints' entries stay 0, as their columns are.
+        let null = p - jf.transpose() * c.solve(&(jf * p));
+        dq = held + task + null;
+        let mut changed = false;
+        for i in 0..DOF {
+            let t = q[i] + dq[i];
+            if free[i] && !(LOWER[i]..=UPPER[i]).contains(&t) {
+                free[i] = false;
+                held[i] = t.clamp(LOWER[i], UPPER[i]) - q[i];
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
     let mut out = *q;
     for i in 0..DOF {
         out[i] = (q[i] + dq[i]).clamp(LOWER[i], UPPER[i]);

@@ -494,11 +494,39 @@ pub struct EvalResult {
     /// How well the decomposer read the door, when it supplied the articulation states.
     #[serde(default)]
     pub perception: Option<PerceptionStats>,
+    /// Each door, in trial order, so that a failure can be told apart: never unlatched, or unlatched and not
+    /// swung.
+    #[serde(default)]
+    pub doors: Vec<DoorOutcome>,
+}
+
+/// How one evaluation door went.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DoorOutcome {
+    /// The door's seed (`rl eval` draws door k from a seed no training episode uses).
+    pub seed: u64,
+    /// The control step at which the door passed the success angle.
+    pub opened_at: Option<usize>,
+    /// The farthest the lever turned, radians (it unlatches past `env.latch_threshold`).
+    pub max_handle: f64,
+    /// The farthest the door swung, radians.
+    pub max_hinge: f64,
+    /// Whether the lever ever passed the latch (`env.latch_threshold`).
+    pub unlatched: bool,
+    /// The share of steps with an arm joint within 0.05 rad of a limit.
+    pub at_joint_limit: f64,
 }
 
 impl EvalResult {
     pub fn rate(&self) -> f64 {
         self.successes as f64 / self.trials.max(1) as f64
+    }
+
+    /// The doors not opened: how many never had the lever past the latch, and how many did.
+    pub fn failures(&self) -> (usize, usize) {
+        let failed = self.doors.iter().filter(|d| d.opened_at.is_none());
+        let latched = failed.clone().filter(|d| !d.unlatched).count();
+        (latched, failed.count() - latched)
     }
 }
 
@@ -562,6 +590,7 @@ pub fn evaluate_with(
     }
     let mut stats = PerceptionStats::default();
     let mut successes = 0;
+    let mut doors = Vec::with_capacity(trials);
     for k in 0..trials {
         let seed = EVAL_SEED_BASE + k as u64;
         let mut env = DoorEnv::new(config.env.clone(), config.setting, seed);
@@ -570,11 +599,27 @@ pub fn evaluate_with(
             reader.start_episode(seed);
             reader.observe(&env, &mut obs, 0)?;
         }
+        let mut door = DoorOutcome {
+            seed,
+            opened_at: None,
+            max_handle: env.handle_angle(),
+            max_hinge: env.hinge_angle(),
+            unlatched: false,
+            at_joint_limit: 0.0,
+        };
         for step in 1.. {
             let a = agent.act(&obs, true);
             let next = env.step(&[a[0], a[1], a[2], a[3]]);
+            door.max_handle = door.max_handle.max(env.handle_angle());
+            door.max_hinge = door.max_hinge.max(env.hinge_angle());
+            door.unlatched |= env.handle_angle() > config.env.latch_threshold;
+            door.at_joint_limit += env.at_joint_limit(0.05) as u8 as f64;
+            if next.success || next.done {
+                door.at_joint_limit /= step as f64;
+            }
             if next.success {
                 successes += 1;
+                door.opened_at = Some(step);
                 break;
             }
             if next.done {
@@ -592,6 +637,7 @@ pub fn evaluate_with(
                 stats.hinge_error_deg
             ));
         }
+        doors.push(door);
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -599,6 +645,7 @@ pub fn evaluate_with(
         trials,
         successes,
         perception: (stats.readings > 0).then_some(stats),
+        doors,
     })
 }
 
