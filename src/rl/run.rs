@@ -612,7 +612,6 @@ pub fn evaluate_with(
             let next = env.step(&[a[0], a[1], a[2], a[3]]);
             door.max_handle = door.max_handle.max(env.handle_angle());
             door.max_hinge = door.max_hinge.max(env.hinge_angle());
-            door.unlatched |= env.handle_angle() > config.env.latch_threshold;
             door.at_joint_limit += env.at_joint_limit(0.05) as u8 as f64;
             if next.success || next.done {
                 door.at_joint_limit /= step as f64;
@@ -637,6 +636,7 @@ pub fn evaluate_with(
                 stats.hinge_error_deg
             ));
         }
+        door.unlatched = door.max_handle > config.env.latch_threshold;
         doors.push(door);
         bar.inc(1);
     }
