@@ -21,6 +21,9 @@ use crate::error::Error;
 pub const ACTION_DIM: usize = 4;
 /// Evaluation doors are drawn from seeds far from any training episode's.
 const EVAL_SEED_BASE: u64 = 1 << 40;
+/// How near a limit (radians) an arm joint counts as at it, in the training diagnostics and in each evaluation
+/// door's outcome alike, so the two shares compare.
+const LIMIT_MARGIN: f64 = 0.05;
 
 #[derive(Config, Debug)]
 pub struct RlConfig {
@@ -441,7 +444,7 @@ fn run_episode(
         let a = [action[0], action[1], action[2], action[3]];
         diag.saturation += a.iter().filter(|v| v.abs() > 0.99).count() as f64 / a.len() as f64;
         let mut step = env.step(&a);
-        diag.at_joint_limit += env.at_joint_limit(0.05) as u8 as f64;
+        diag.at_joint_limit += env.at_joint_limit(LIMIT_MARGIN) as u8 as f64;
         steps += 1;
         if let Some(reader) = reader.as_deref_mut() {
             reader.observe(&env, &mut step.observation, steps)?;
@@ -612,7 +615,7 @@ pub fn evaluate_with(
             let next = env.step(&[a[0], a[1], a[2], a[3]]);
             door.max_handle = door.max_handle.max(env.handle_angle());
             door.max_hinge = door.max_hinge.max(env.hinge_angle());
-            door.at_joint_limit += env.at_joint_limit(0.05) as u8 as f64;
+            door.at_joint_limit += env.at_joint_limit(LIMIT_MARGIN) as u8 as f64;
             if next.success || next.done {
                 door.at_joint_limit /= step as f64;
             }
