@@ -234,3 +234,51 @@ fn a_train_only_source_trains_and_leaves_the_others_splits_as_they_were() {
             .contains("train_only")
     );
 }
+
+#[test]
+fn a_source_can_draw_its_joints_closed() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("a").display().to_string();
+    write_dataset(Path::new(&root), &[Category::Laptop], 5, 0).unwrap();
+    // Every joint's state fraction over every split's samples.
+    let states = |source: DataSource| -> Vec<f32> {
+        let splits = config(vec![source])
+            .with_poses_per_instance(20)
+            .build()
+            .unwrap();
+        [splits.train, splits.valid, splits.test]
+            .iter()
+            .flat_map(|d| d.samples.iter())
+            .flat_map(|s| s.edges.iter().filter_map(|e| e.state))
+            .collect()
+    };
+    let uniform = states(DataSource::new(root.clone()));
+    assert_eq!(uniform.len(), 100);
+    assert!(uniform.iter().all(|&s| s > 0.0), "{uniform:?}");
+    // A share of 0 draws exactly what no share draws; 1 shuts every joint; 0.3 about three in ten.
+    assert_eq!(
+        states(DataSource::new(root.clone()).with_closed_share(0.0)),
+        uniform
+    );
+    let shut = states(DataSource::new(root.clone()).with_closed_share(1.0));
+    assert!(shut.iter().all(|&s| s == 0.0), "{shut:?}");
+    let some = states(DataSource::new(root.clone()).with_closed_share(0.3));
+    let closed = some.iter().filter(|&&s| s == 0.0).count();
+    assert!((20..=40).contains(&closed), "{closed} of 100 closed");
+
+    let err = config(vec![DataSource::new(root.clone()).with_closed_share(1.5)])
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains(&root) && err.contains("closed_share"), "{err}");
+
+    // The share round-trips, and a source without it is written as before.
+    let data = config(vec![DataSource::new(root.clone()).with_closed_share(0.3)]);
+    let back: DatasetConfig = serde_json::from_str(&serde_json::to_string(&data).unwrap()).unwrap();
+    assert_eq!(back.sources.unwrap()[0].closed_share, Some(0.3));
+    assert!(
+        !serde_json::to_string(&config(vec![DataSource::new("x")]))
+            .unwrap()
+            .contains("closed_share")
+    );
+}

@@ -116,6 +116,10 @@ enum Command {
         /// Posed captures to compare, each drawn from its own seed.
         #[arg(long, default_value_t = 5)]
         captures: u64,
+        /// Draw the states with the door shut (hinge at 0) and the lever anywhere: the latched door a policy
+        /// works on until it opens it, where uniform states leave it rare.
+        #[arg(long)]
+        shut: bool,
     },
     /// Plots the reward curves of every run under --out into OUT/curves.png.
     Plot {
@@ -185,11 +189,13 @@ fn main() -> Result<()> {
                 decomposer,
                 states,
                 captures,
+                shut,
             } => {
                 let env = RlConfig::new().env;
-                let rows = compare_readings(&env, &decomposer, &device, states, captures, 9)?;
+                let rows = compare_readings(&env, &decomposer, &device, states, captures, shut, 9)?;
+                let which = if shut { "shut door" } else { "random door" };
                 println!(
-                    "{states} random door states read by {}:\n",
+                    "{states} {which} states read by {}:\n",
                     decomposer.display()
                 );
                 println!(

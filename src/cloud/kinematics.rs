@@ -46,6 +46,16 @@ pub fn rest_state(object: &ArticulatedObject) -> Vec<f64> {
 /// Joint states drawn uniformly within limits; continuous joints uniformly over a turn; joints without a finite
 /// range stay at their lower limit (or zero).
 pub fn sample_state(object: &ArticulatedObject, rng: &mut impl rand::Rng) -> Vec<f64> {
+    sample_state_closed(object, 0.0, rng)
+}
+
+/// [`sample_state`], but each joint with a finite range sits at its lower limit, where PartNet-Mobility's
+/// joints rest closed, with probability `closed_share`. At 0 it draws exactly what [`sample_state`] draws.
+pub fn sample_state_closed(
+    object: &ArticulatedObject,
+    closed_share: f64,
+    rng: &mut impl rand::Rng,
+) -> Vec<f64> {
     object
         .joints()
         .iter()
@@ -53,6 +63,7 @@ pub fn sample_state(object: &ArticulatedObject, rng: &mut impl rand::Rng) -> Vec
             (JointKind::Continuous, _) => {
                 rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
             }
+            (_, Some(l)) if closed_share > 0.0 && rng.random_bool(closed_share.min(1.0)) => l.lower,
             (_, Some(l)) => rng.random_range(l.lower..=l.upper),
             (_, None) => joint.limits.map_or(0.0, |l| l.lower.max(0.0).min(l.upper)),
         })

@@ -17,7 +17,9 @@ pub use capture::{
 pub use chamfer_floor::{ChamferFloor, chamfer_floor};
 pub use fps::{farthest_point_sampling, part_seeded_fps};
 pub use group::{Grouping, GroupingConfig, knn};
-pub use kinematics::{forward_kinematics, joint_motion, rest_state, sample_state};
+pub use kinematics::{
+    forward_kinematics, joint_motion, rest_state, sample_state, sample_state_closed,
+};
 pub use part_axes::{
     HINGE_PARENT_WEIGHT, PART_DIRECTION_DIM, PART_DIRECTIONS, hinge_pivot, joint_axis_candidates,
     nearest_direction, part_direction_features, part_directions, points_by_part,

@@ -9,13 +9,13 @@ use rand::seq::SliceRandom;
 use super::names::DEFAULT_NAME_TABLE;
 use super::sample::GraphSample;
 use crate::asset::{load_geometry, load_object, object_dirs};
-use crate::cloud::{CaptureConfig, SurfaceModel, sample_state};
+use crate::cloud::{CaptureConfig, SurfaceModel, sample_state_closed};
 
 use crate::graph::NameTable;
 use crate::progress::bar;
 
 /// One folder of objects a run's data is drawn from. Every field but `root` may be left out of a config.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DataSource {
     /// What `train --source-root NAME=PATH` calls this source, to point it at another folder (a full
     /// PartNet-Mobility download, say) without editing the config.
@@ -38,6 +38,11 @@ pub struct DataSource {
     /// were. Off by default.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub train_only: bool,
+    /// The share of poses in which each joint, on its own draw, sits at its lower limit (closed: a shut door,
+    /// a latched lever) instead of anywhere in its range. Uniform draws make a shut door as rare as any other
+    /// state, where a robot mostly meets doors shut. Absent: 0, every state uniform.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closed_share: Option<f64>,
 }
 
 impl DataSource {
@@ -50,6 +55,7 @@ impl DataSource {
             poses_per_instance: None,
             synthetic: false,
             train_only: false,
+            closed_share: None,
         }
     }
     pub fn with_name(self, name: impl Into<String>) -> Self {
@@ -73,12 +79,27 @@ impl DataSource {
     pub fn with_train_only(self, train_only: bool) -> Self {
         Self { train_only, ..self }
     }
+    pub fn with_closed_share(self, share: f64) -> Self {
+        Self {
+            closed_share: Some(share),
+            ..self
+        }
+    }
 
     /// Loads every object of `root` in the selected categories, sorted by folder name, each with this source's
     /// poses (`default_poses` when it sets none). An object that does not load is skipped and listed with the
     /// reason; only a folder that cannot be read is an error.
     pub fn load(&self, default_poses: usize) -> crate::Result<LoadedModels> {
         let poses = self.poses_per_instance.unwrap_or(default_poses);
+        let closed_share = self.closed_share.unwrap_or(0.0);
+        if !(0.0..=1.0).contains(&closed_share) {
+            return Err(crate::Error::Invalid {
+                path: std::path::PathBuf::from(&self.root),
+                problem: format!(
+                    "this source's closed_share is {closed_share}, not a share in [0, 1]"
+                ),
+            });
+        }
         let (mut models, mut skipped) = (Vec::new(), Vec::new());
         for dir in object_dirs(std::path::Path::new(&self.root))? {
             let loaded = load_object(&dir).and_then(|object| {
@@ -98,9 +119,11 @@ impl DataSource {
             }
         }
         let train_only = vec![self.train_only; models.len()];
+        let closed_share = vec![closed_share; models.len()];
         Ok(LoadedModels {
             models,
             train_only,
+            closed_share,
             skipped,
         })
     }
@@ -154,6 +177,8 @@ pub struct LoadedModels {
     pub models: Vec<(SurfaceModel, usize)>,
     /// Per model: whether its source puts it in the training split whatever the fractions.
     pub train_only: Vec<bool>,
+    /// Per model: its source's [`DataSource::closed_share`].
+    pub closed_share: Vec<f64>,
     pub skipped: Vec<SkippedObject>,
 }
 
@@ -170,9 +195,14 @@ impl LoadedModels {
         let Self {
             models,
             train_only,
+            closed_share,
             mut skipped,
         } = self;
-        let each: Vec<(&SurfaceModel, usize)> = models.iter().map(|(m, k)| (m, *k)).collect();
+        let each: Vec<(&SurfaceModel, usize, f64)> = models
+            .iter()
+            .zip(&closed_share)
+            .map(|((m, k), &c)| (m, *k, c))
+            .collect();
         let (samples, failed) = GraphDataset::build_each(&each, capture, seed, table);
         let mut kept = Vec::new();
         let each = models.into_iter().zip(train_only).zip(samples).zip(failed);
@@ -227,10 +257,12 @@ impl DatasetConfig {
     pub fn load_sources(&self) -> crate::Result<LoadedModels> {
         let sources = self.effective_sources();
         let (mut models, mut train_only, mut skipped) = (Vec::new(), Vec::new(), Vec::new());
+        let mut closed_share = Vec::new();
         for source in &sources {
             let loaded = source.load(self.poses_per_instance)?;
             models.extend(loaded.models);
             train_only.extend(loaded.train_only);
+            closed_share.extend(loaded.closed_share);
             skipped.extend(loaded.skipped);
         }
         if models.is_empty() {
@@ -246,6 +278,7 @@ impl DatasetConfig {
         Ok(LoadedModels {
             models,
             train_only,
+            closed_share,
             skipped,
         })
     }
@@ -421,8 +454,10 @@ impl GraphDataset {
         seed: u64,
         table: &NameTable,
     ) -> crate::Result<Self> {
-        let each: Vec<(&SurfaceModel, usize)> =
-            models.iter().map(|&m| (m, poses_per_instance)).collect();
+        let each: Vec<(&SurfaceModel, usize, f64)> = models
+            .iter()
+            .map(|&m| (m, poses_per_instance, 0.0))
+            .collect();
         let (samples, failed) = Self::build_each(&each, capture, seed, table);
         if let Some(e) = failed.into_iter().flatten().next() {
             return Err(e);
@@ -432,10 +467,11 @@ impl GraphDataset {
         })
     }
 
-    /// Each model's samples, K of its own per model, and each model's first error: for objects of which some
-    /// may fail, where one failure leaves out that object alone.
+    /// Each model's samples, K of its own per model at its own closed share ([`DataSource::closed_share`]),
+    /// and each model's first error: for objects of which some may fail, where one failure leaves out that
+    /// object alone.
     pub fn build_each(
-        models: &[(&SurfaceModel, usize)],
+        models: &[(&SurfaceModel, usize, f64)],
         capture: &CaptureConfig,
         seed: u64,
         table: &NameTable,
@@ -445,7 +481,8 @@ impl GraphDataset {
             .collect();
         let progress = bar(jobs.len() as u64, "graph samples");
         let results: Vec<crate::Result<GraphSample>> = crate::parallel::map(&jobs, |&(m, pose)| {
-            let result = sample_of(models[m].0, pose, capture, seed, table);
+            let (model, _, closed_share) = models[m];
+            let result = sample_of(model, pose, closed_share, capture, seed, table);
             progress.inc(1);
             result
         });
@@ -472,17 +509,18 @@ pub fn distinct_objects<'a>(samples: impl Iterator<Item = &'a GraphSample>) -> u
     ids.len()
 }
 
-/// Pose `pose` of `model`: a joint state drawn within limits and one labeled cloud, from the pose's own seeded
-/// generator.
+/// Pose `pose` of `model`: a joint state drawn within limits (each joint closed at `closed_share`) and one
+/// labeled cloud, from the pose's own seeded generator.
 fn sample_of(
     model: &SurfaceModel,
     pose: usize,
+    closed_share: f64,
     capture: &CaptureConfig,
     seed: u64,
     table: &NameTable,
 ) -> crate::Result<GraphSample> {
     let mut rng = pose_rng(seed, model.object.id(), pose);
-    let q = sample_state(&model.object, &mut rng);
+    let q = sample_state_closed(&model.object, closed_share, &mut rng);
     let cloud = model.capture(&q, capture, &mut rng)?;
     let sample = GraphSample::new(model, cloud, &q, table)?;
     Ok(GraphSample { pose, ..sample })

@@ -390,24 +390,25 @@ fn scratch_dir() -> PathBuf {
     std::env::temp_dir().join(format!("artigraph-door-{}-{nanos}", std::process::id()))
 }
 
-/// Reads `states` random door states (drawn from `seed`) with the decomposer in `decomposer_dir`: sampling the
-/// surface afresh at every reading, then posing one capture, for each of `captures` captures (each estimator's
-/// seed draws its own). Returns each way's label and totals, for `rl readings`.
+/// Reads `states` random door states (drawn from `seed`; with `shut`, the hinge at 0) with the decomposer in
+/// `decomposer_dir`: sampling the surface afresh at every reading, then posing one capture, for each of
+/// `captures` captures (each estimator's seed draws its own). Returns each way's label and totals, for `rl
+/// readings`.
 pub fn compare_readings(
     config: &DoorConfig,
     decomposer_dir: &Path,
     device: &burn::prelude::Device,
     states: usize,
     captures: u64,
+    shut: bool,
     seed: u64,
 ) -> Result<Vec<(String, PerceptionStats)>> {
     let mut rng = StdRng::seed_from_u64(seed);
     let states: Vec<(f64, f64)> = (0..states)
         .map(|_| {
-            (
-                rng.random_range(0.0..=config.handle_limit),
-                rng.random_range(0.0..=config.hinge_limit),
-            )
+            let handle = rng.random_range(0.0..=config.handle_limit);
+            let hinge = rng.random_range(0.0..=config.hinge_limit);
+            (handle, if shut { 0.0 } else { hinge })
         })
         .collect();
     let ways = std::iter::once((true, 0)).chain((0..captures).map(|k| (false, k)));
