@@ -49,6 +49,8 @@ fn a_run_resumes_where_it_stopped_and_refuses_another_config() {
     assert_eq!(resumed.episodes.len(), 3);
     assert_eq!(&resumed.episodes[..2], &first.episodes[..]);
     assert_eq!(resumed.env_steps, 45);
+    // Its config records the budget it was resumed to.
+    assert_eq!(RlConfig::of_run(&run).unwrap().episodes, 3);
     // The curve is plotted too: a 900 × 500 PNG.
     let png = std::fs::read(run.join("curve.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");

@@ -31,7 +31,7 @@ pub struct RlConfig {
     pub setting: Setting,
     #[config(default = 0)]
     pub seed: u64,
-    #[config(default = 200)]
+    #[config(default = 300)]
     pub episodes: usize,
     #[config(default = "SacConfig::new()")]
     pub sac: SacConfig,
@@ -392,6 +392,8 @@ fn open_run(
                 .into(),
         });
     }
+    // The config is the same but for the budget: a resumed run records the one it now trains to.
+    write_json(&config_path, config)?;
     // The agent's generator is reseeded at every episode, so the seed given here is never drawn from.
     let agent = Sac::load(
         config.sac.clone(),
