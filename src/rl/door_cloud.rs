@@ -406,6 +406,7 @@ pub fn compare_readings(
     let mut rng = StdRng::seed_from_u64(seed);
     let states: Vec<(f64, f64)> = (0..states)
         .map(|_| {
+            // The hinge is drawn even when shut, so both ways read the same lever angles.
             let handle = rng.random_range(0.0..=config.handle_limit);
             let hinge = rng.random_range(0.0..=config.hinge_limit);
             (handle, if shut { 0.0 } else { hinge })
