@@ -344,3 +344,42 @@ fn the_curve_and_table2_carry_their_figures() {
         "{md}"
     );
 }
+
+/// A finished run written before a SAC field (its config.json without it, as the shipped without-arti runs lack
+/// `reward_max`) is taken as it was trained when the asked config sets that field; training it on, or any other
+/// difference, is refused.
+#[test]
+fn a_finished_run_written_before_a_sac_field_is_taken_as_it_was_trained() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("old");
+    let device = DeviceChoice::Flex.device();
+    let old = train(&run, &tiny(2), &device, true).unwrap();
+    let path = run.join("config.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    json["sac"].as_object_mut().unwrap().remove("reward_max");
+    std::fs::write(&path, json.to_string()).unwrap();
+
+    let mut bounded = tiny(2);
+    bounded.sac.reward_max = Some(1.0);
+    assert_eq!(train(&run, &bounded, &device, true).unwrap(), old);
+    assert_eq!(RlConfig::of_run(&run).unwrap().sac.reward_max, None);
+    let err = train(&run, &bounded.clone().with_episodes(3), &device, true)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another config"), "{err}");
+    let mut other = bounded.clone();
+    other.sac.gamma = 0.9;
+    let err = train(&run, &other, &device, true).unwrap_err().to_string();
+    assert!(err.contains("another config"), "{err}");
+    // A value it was trained with is not one written before: 0.5 against 1.0 is another config.
+    let mut half = tiny(2);
+    half.sac.reward_max = Some(0.5);
+    let trained = dir.path().join("bounded");
+    train(&trained, &half, &device, true).unwrap();
+    let err = train(&trained, &bounded, &device, true)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another config"), "{err}");
+}

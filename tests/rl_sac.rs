@@ -2,7 +2,7 @@
 
 use artigraph::device::DeviceChoice;
 use artigraph::rl::replay::{ReplayBuffer, Transition};
-use artigraph::rl::sac::{Sac, SacConfig};
+use artigraph::rl::sac::{Sac, SacConfig, q_ceiling};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
@@ -220,4 +220,79 @@ fn alpha_stays_within_its_bound() {
     let bounded = final_alpha(Some(0.1));
     assert!(bounded.iter().all(|&a| a <= 0.1 + 1e-6), "{bounded:?}");
     assert!(*bounded.last().unwrap() > 0.099, "{bounded:?}");
+}
+
+/// Every step pays 1 and γ is 0.5, so the true soft value is about 2. Told that no step pays more than 0.25, the
+/// targets are clipped at `q_ceiling` and the critics settle at it; left unbounded they pass it.
+#[test]
+fn a_reward_bound_keeps_the_critics_below_what_rewards_can_pay() {
+    let device = DeviceChoice::Ndarray.device();
+    let mut buffer = ReplayBuffer::new(256, 2, 1);
+    for k in 0..256 {
+        let x = (k as f32 * 0.37).sin();
+        buffer
+            .push(&Transition {
+                obs: vec![x, -x],
+                action: vec![x * 0.8],
+                reward: 1.0,
+                next_obs: vec![-x, x],
+                terminal: false,
+            })
+            .unwrap();
+    }
+    let run = |reward_max: Option<f64>| {
+        let config = SacConfig::new()
+            .with_hidden(16)
+            .with_batch_size(64)
+            .with_learning_rate(0.01)
+            .with_gamma(0.5)
+            .with_tau(0.05)
+            .with_initial_alpha(0.01)
+            .with_max_alpha(Some(0.01))
+            .with_reward_max(reward_max);
+        let mut agent = Sac::new(config, 2, 1, &device, 4);
+        let mut rng = StdRng::seed_from_u64(6);
+        (0..400)
+            .map(|_| agent.update(&buffer.sample(64, &mut rng).unwrap()))
+            .collect::<Vec<_>>()
+    };
+    let ceiling = q_ceiling(0.25, 0.01, 1, 0.5);
+    let free = run(None);
+    let bounded = run(Some(0.25));
+    let last_q = |stats: &[artigraph::rl::sac::UpdateStats]| {
+        stats[stats.len() - 50..]
+            .iter()
+            .map(|s| s.q_mean)
+            .sum::<f64>()
+            / 50.0
+    };
+    eprintln!(
+        "critics at {} unbounded, {} bounded, ceiling {ceiling}",
+        last_q(&free),
+        last_q(&bounded)
+    );
+    assert!(free.iter().all(|s| s.target_clipped == 0.0));
+    assert!(
+        last_q(&free) > 2.0 * ceiling,
+        "unbounded critics at {}",
+        last_q(&free)
+    );
+    assert!(
+        bounded.last().unwrap().target_clipped > 0.5,
+        "{:?}",
+        bounded.last()
+    );
+    assert!(
+        (last_q(&bounded) - ceiling).abs() < 0.1,
+        "bounded critics at {} against a ceiling of {ceiling}",
+        last_q(&bounded)
+    );
+}
+
+#[test]
+fn the_ceiling_is_what_the_rewards_and_the_widest_policy_pay() {
+    // 1 a step for ever at γ = 0.99 is 100; a uniform policy on [−1, 1]⁴ adds α·4·ln 2 a step.
+    assert!((q_ceiling(1.0, 0.0, 4, 0.99) - 100.0).abs() < 1e-9);
+    let with_entropy = q_ceiling(1.0, 0.1, 4, 0.99);
+    assert!((with_entropy - (1.0 + 0.4 * std::f64::consts::LN_2) * 100.0).abs() < 1e-9);
 }

@@ -90,6 +90,9 @@ impl Default for DoorConfig {
     }
 }
 
+/// The most [`reward`] pays in a step.
+pub const MAX_REWARD: f64 = 1.0;
+
 /// Appendix E's reward: 1 once the hinge is past 0.3 rad; otherwise, in `with-arti`, a quarter for each of the
 /// handle and hinge angles as fractions of π/2, each capped at 0.25; in `without-arti`, 0.
 pub fn reward(q_handle: f64, q_hinge: f64, setting: Setting) -> f64 {

@@ -9,7 +9,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 
 use super::door_cloud::{ArtiEstimator, PerceptionConfig, PerceptionStats};
-use super::door_env::{DoorConfig, DoorEnv, PROPRIO_DIM, Setting, observation_dim};
+use super::door_env::{DoorConfig, DoorEnv, MAX_REWARD, PROPRIO_DIM, Setting, observation_dim};
 use super::plot::{Curve, plot_curves};
 use super::replay::{ReplayBuffer, Transition};
 use super::sac::{Sac, SacConfig};
@@ -33,7 +33,8 @@ pub struct RlConfig {
     pub seed: u64,
     #[config(default = 300)]
     pub episodes: usize,
-    #[config(default = "SacConfig::new()")]
+    /// SAC with its Bellman targets bounded by the door's largest reward, [`MAX_REWARD`].
+    #[config(default = "SacConfig::new().with_reward_max(Some(MAX_REWARD))")]
     pub sac: SacConfig,
     #[config(default = "DoorConfig::default()")]
     pub env: DoorConfig,
@@ -159,6 +160,14 @@ pub struct EpisodeDiagnostics {
     /// How well the decomposer read the door over the episode, in `with-predicted-arti`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub perception: Option<PerceptionStats>,
+    /// Mean over the episode's updates of the critics' min(Q₁, Q₂) on their batches (absent in runs written
+    /// before it). A critic can only be right below [`q_ceiling`](super::sac::q_ceiling): about 100 here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q_mean: Option<f64>,
+    /// Mean over the episode's updates of the share of Bellman targets clipped at the ceiling, when
+    /// `sac.reward_max` is set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_clipped: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -288,9 +297,7 @@ pub fn train(
     quiet: bool,
 ) -> crate::Result<Progress> {
     // A run trained that far is left as it is: a shipped one keeps only its policy, and nothing is to be done.
-    if let Some(progress) = saved_progress(dir, config)?
-        && progress.episodes.len() >= config.episodes
-    {
+    if let Some(progress) = finished_run(dir, config)? {
         return Ok(progress);
     }
     let (mut agent, mut buffer, mut progress) = open_run(dir, config, device)?;
@@ -341,6 +348,55 @@ pub fn train(
         &[run_curve(config, &progress)],
     )?;
     Ok(progress)
+}
+
+/// The progress of the run in `dir` when it is trained to `config.episodes` or more, else `None`. A finished run
+/// written before a SAC field that `config` sets (its config.json leaves that field out or null) is taken as it
+/// was trained, with a note that names the field; any other difference is an error, as in [`saved_progress`].
+fn finished_run(dir: &Path, config: &RlConfig) -> crate::Result<Option<Progress>> {
+    let config_path = dir.join("config.json");
+    if !dir.join("progress.json").exists() || !config_path.exists() {
+        return Ok(None);
+    }
+    let saved: RlConfig = read_json(&config_path)?;
+    let mut asked = config.clone();
+    let older = fields_written_before(&saved.sac, &config.sac);
+    if !older.is_empty() {
+        asked.sac = saved.sac.clone();
+    }
+    let Some(progress) = saved_progress(dir, &asked.with_episodes(config.episodes))? else {
+        return Ok(None);
+    };
+    if progress.episodes.len() < config.episodes {
+        // Training on needs the config it was started with: refused with the usual error.
+        return saved_progress(dir, config).map(|_| None);
+    }
+    if !older.is_empty() {
+        eprintln!(
+            "note: {} was trained before sac.{} and is evaluated as it was trained",
+            dir.display(),
+            older.join(", sac.")
+        );
+    }
+    Ok(Some(progress))
+}
+
+/// The SAC fields that `asked` sets and `saved` leaves null, when they are the only differences; else none.
+fn fields_written_before(saved: &SacConfig, asked: &SacConfig) -> Vec<String> {
+    let (Ok(serde_json::Value::Object(saved)), Ok(serde_json::Value::Object(asked))) =
+        (serde_json::to_value(saved), serde_json::to_value(asked))
+    else {
+        return Vec::new();
+    };
+    let mut older = Vec::new();
+    for (key, value) in &asked {
+        match saved.get(key) {
+            Some(v) if v == value => {}
+            None | Some(serde_json::Value::Null) => older.push(key.clone()),
+            Some(_) => return Vec::new(),
+        }
+    }
+    older
 }
 
 /// The progress of the run in `dir`, `None` when it has none yet; a run started with another config is an error.
@@ -437,6 +493,7 @@ fn run_episode(
     let (mut total, mut success) = (0.0, false);
     let mut diag = EpisodeDiagnostics::default();
     let (mut steps, mut updates) = (0usize, 0usize);
+    let (mut q_sum, mut clipped_sum) = (0.0, 0.0);
     loop {
         let action = if progress.env_steps < config.sac.warmup_steps {
             agent.random_action()
@@ -473,17 +530,24 @@ fn run_episode(
                     let stats = agent.update(&batch);
                     diag.entropy += stats.entropy;
                     diag.log_std_pinned += stats.log_std_pinned;
+                    q_sum += stats.q_mean;
+                    clipped_sum += stats.target_clipped;
                     updates += 1;
                     progress.updates += 1;
                 }
             }
         }
         if step.done {
+            let updated = updates > 0;
             let (steps, updates) = (steps.max(1) as f64, updates.max(1) as f64);
             diag.saturation /= steps;
             diag.at_joint_limit /= steps;
             diag.entropy /= updates;
             diag.log_std_pinned /= updates;
+            if updated {
+                diag.q_mean = Some(q_sum / updates);
+                diag.target_clipped = config.sac.reward_max.map(|_| clipped_sum / updates);
+            }
             diag.perception = reader.as_ref().map(|r| r.stats);
             diag.alpha = agent.alpha();
             return Ok((total, success, diag));

@@ -52,6 +52,16 @@ pub struct SacConfig {
     /// unbounded.
     #[config(default = "Some(0.2)")]
     pub max_alpha: Option<f64>,
+    /// The most reward one step can pay. Set, the soft Bellman target is clipped at the most any policy could
+    /// earn, [`q_ceiling`]: a critic whose targets pass it is overestimating itself, and the actor then chases
+    /// that error. `null` (runs written before it) leaves the target unbounded.
+    pub reward_max: Option<f64>,
+}
+
+/// The largest soft value a policy can reach: (r_max + α·|A|·ln 2)/(1 − γ). A tanh-squashed policy's entropy on
+/// [−1, 1]^|A| is at most that of the uniform, |A|·ln 2.
+pub fn q_ceiling(reward_max: f64, alpha: f64, action_dim: usize, gamma: f64) -> f64 {
+    (reward_max + alpha * action_dim as f64 * std::f64::consts::LN_2) / (1.0 - gamma).max(1e-9)
 }
 
 /// log σ's range under the hard clamp, as in rlkit and Spinning Up.
@@ -254,6 +264,10 @@ pub struct UpdateStats {
     /// The share of the batch's log σ values at an end of their bound, where the entropy term's gradient
     /// cannot reach σ ([`Actor::log_std_pinned`]).
     pub log_std_pinned: f64,
+    /// The critics' mean min(Q₁, Q₂) over the batch, before their step: far past [`q_ceiling`] is divergence.
+    pub q_mean: f64,
+    /// The share of the batch's Bellman targets that `reward_max`'s ceiling clipped.
+    pub target_clipped: f64,
 }
 
 /// The agent: networks, targets, temperature and their optimisers.
@@ -416,6 +430,7 @@ impl Sac {
         let obs = tensor(&batch.obs, self.obs_dim, &device);
         let action = tensor(&batch.action, self.action_dim, &device);
         let alpha = self.alpha();
+        let mut target_clipped = 0.0;
 
         // The soft Bellman target, from the target critics and a fresh action at s'.
         let target_q = {
@@ -429,11 +444,20 @@ impl Sac {
                 TensorData::new(batch.terminal.iter().map(|&t| 1.0 - t).collect(), [n]),
                 &plain,
             );
-            (reward + live * soft * self.config.gamma)
-                .to_device(&device)
-                .detach()
+            let target = reward + live * soft * self.config.gamma;
+            let target = match self.config.reward_max {
+                Some(reward_max) => {
+                    let ceiling = q_ceiling(reward_max, alpha, self.action_dim, self.config.gamma);
+                    let over = target.clone().greater_elem(ceiling).int().sum();
+                    target_clipped = over.into_scalar::<i64>() as f64 / n.max(1) as f64;
+                    target.clamp_max(ceiling)
+                }
+                None => target,
+            };
+            target.to_device(&device).detach()
         };
         let (q1, q2) = self.critic.forward(obs.clone(), action);
+        let q_mean = q1.clone().min_pair(q2.clone()).mean().into_scalar::<f64>();
         let critic_loss =
             (q1 - target_q.clone()).powi_scalar(2).mean() + (q2 - target_q).powi_scalar(2).mean();
         let critic_value = critic_loss.clone().into_scalar::<f64>();
@@ -483,6 +507,8 @@ impl Sac {
             alpha: self.alpha(),
             entropy,
             log_std_pinned,
+            q_mean,
+            target_clipped,
         }
     }
 
