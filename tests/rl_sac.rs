@@ -180,24 +180,30 @@ fn the_smooth_log_std_bound_always_passes_a_gradient() {
     assert!(smooth_grad.iter().all(|&g| g > 0.0), "{smooth_grad:?}");
 }
 
-/// α grows while the policy's entropy is below the target; with an unreachable target it would grow for ever,
-/// and the bound stops it at `max_alpha`.
-#[test]
-fn alpha_stays_within_its_bound() {
-    let device = DeviceChoice::Ndarray.device();
+/// 256 transitions between (x, −x) and (−x, x), x = sin(0.37 k), with the given action and reward of x.
+fn swinging_buffer(action: impl Fn(f32) -> f32, reward: impl Fn(f32) -> f32) -> ReplayBuffer {
     let mut buffer = ReplayBuffer::new(256, 2, 1);
     for k in 0..256 {
         let x = (k as f32 * 0.37).sin();
         buffer
             .push(&Transition {
                 obs: vec![x, -x],
-                action: vec![x.signum() * 0.5],
-                reward: x,
+                action: vec![action(x)],
+                reward: reward(x),
                 next_obs: vec![-x, x],
                 terminal: false,
             })
             .unwrap();
     }
+    buffer
+}
+
+/// α grows while the policy's entropy is below the target; with an unreachable target it would grow for ever,
+/// and the bound stops it at `max_alpha`.
+#[test]
+fn alpha_stays_within_its_bound() {
+    let device = DeviceChoice::Ndarray.device();
+    let buffer = swinging_buffer(|x| x.signum() * 0.5, |x| x);
     let final_alpha = |max_alpha: Option<f64>| {
         let config = SacConfig::new()
             .with_hidden(16)
@@ -227,19 +233,7 @@ fn alpha_stays_within_its_bound() {
 #[test]
 fn a_reward_bound_keeps_the_critics_below_what_rewards_can_pay() {
     let device = DeviceChoice::Ndarray.device();
-    let mut buffer = ReplayBuffer::new(256, 2, 1);
-    for k in 0..256 {
-        let x = (k as f32 * 0.37).sin();
-        buffer
-            .push(&Transition {
-                obs: vec![x, -x],
-                action: vec![x * 0.8],
-                reward: 1.0,
-                next_obs: vec![-x, x],
-                terminal: false,
-            })
-            .unwrap();
-    }
+    let buffer = swinging_buffer(|x| x * 0.8, |_| 1.0);
     let run = |reward_max: Option<f64>| {
         let config = SacConfig::new()
             .with_hidden(16)
