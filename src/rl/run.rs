@@ -364,12 +364,16 @@ fn finished_run(dir: &Path, config: &RlConfig) -> crate::Result<Option<Progress>
     if !older.is_empty() {
         asked.sac = saved.sac.clone();
     }
-    let Some(progress) = saved_progress(dir, &asked.with_episodes(config.episodes))? else {
+    let Some(progress) = saved_progress(dir, &asked)? else {
         return Ok(None);
     };
     if progress.episodes.len() < config.episodes {
-        // Training on needs the config it was started with: refused with the usual error.
-        return saved_progress(dir, config).map(|_| None);
+        // Training on needs the config it was started with: under another, the usual error.
+        return if older.is_empty() {
+            Ok(None)
+        } else {
+            saved_progress(dir, config).map(|_| None)
+        };
     }
     if !older.is_empty() {
         eprintln!(
