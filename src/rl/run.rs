@@ -364,16 +364,12 @@ fn finished_run(dir: &Path, config: &RlConfig) -> crate::Result<Option<Progress>
     if !older.is_empty() {
         asked.sac = saved.sac.clone();
     }
-    let Some(progress) = saved_progress(dir, &asked)? else {
-        return Ok(None);
-    };
+    refuse_another_config(&saved, &asked, &config_path)?;
+    let progress: Progress = read_json(&dir.join("progress.json"))?;
     if progress.episodes.len() < config.episodes {
-        // Training on needs the config it was started with: under another, the usual error.
-        return if older.is_empty() {
-            Ok(None)
-        } else {
-            saved_progress(dir, config).map(|_| None)
-        };
+        // Training on needs the config it was started with.
+        refuse_another_config(&saved, config, &config_path)?;
+        return Ok(None);
     }
     if !older.is_empty() {
         eprintln!(
@@ -410,6 +406,12 @@ fn saved_progress(dir: &Path, config: &RlConfig) -> crate::Result<Option<Progres
     }
     let config_path = dir.join("config.json");
     let saved: RlConfig = read_json(&config_path)?;
+    refuse_another_config(&saved, config, &config_path)?;
+    read_json(&dir.join("progress.json")).map(Some)
+}
+
+/// An error naming `path` unless the `saved` config and `config` agree on all but the budget.
+fn refuse_another_config(saved: &RlConfig, config: &RlConfig, path: &Path) -> crate::Result<()> {
     if saved.setting != config.setting
         || saved.seed != config.seed
         || serde_json::to_value(&saved.sac).ok() != serde_json::to_value(&config.sac).ok()
@@ -417,11 +419,11 @@ fn saved_progress(dir: &Path, config: &RlConfig) -> crate::Result<Option<Progres
         || saved.perception != config.perception
     {
         return Err(Error::Invalid {
-            path: config_path,
+            path: path.to_path_buf(),
             problem: "this run was started with another config; use a new --out folder".into(),
         });
     }
-    read_json(&dir.join("progress.json")).map(Some)
+    Ok(())
 }
 
 /// The agent, replay buffer and progress of the run in `dir`: its last checkpoint when it has one (and was
