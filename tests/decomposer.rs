@@ -5,9 +5,11 @@ mod common;
 
 use std::path::Path;
 
-use artigraph::cloud::turn_about_z;
+use artigraph::cloud::{principal_heading, turn_about_z};
 use artigraph::device::DeviceChoice;
-use artigraph::eval::evaluate::{ablation_iterations, evaluate_run, evaluate_run_split};
+use artigraph::eval::evaluate::{
+    ablation_iterations, evaluate_run, evaluate_run_heading, evaluate_run_split,
+};
 use artigraph::graph::NameTable;
 use artigraph::train::run::{
     HeldOut, RunConfig, ensure_category_metrics, ensure_data, ensure_gnn, ensure_part_embeddings,
@@ -115,6 +117,40 @@ fn a_trained_run_evaluates_and_decomposes_from_other_code() {
     let own = &valid.rows[0];
     assert!(own.samples > 0 && own.samples == parts.splits.valid.samples.len());
     assert!(own.label.ends_with("(validation split)"), "{}", own.label);
+
+    // Captured at random headings, the run reads its held-out clouds at their principal headings, as Decomposer
+    // reads a scan, under their own cache names: so `eval --yaw` gives one answer at either heading.
+    let mut headed = three.clone();
+    headed.parts_data.capture.random_yaw = Some(true);
+    save_run_config(&headed).unwrap();
+    let parts = ensure_part_embeddings(&headed, &tokenizer, &d).unwrap();
+    assert!(run.join("embeddings/test-principal-turn2of3.f32").exists());
+    for s in &parts.held_out(HeldOut::Test).samples {
+        let heading = principal_heading(&s.points);
+        assert!(
+            heading.sin().abs() < 1e-3 && heading.cos() > 0.0,
+            "{heading}"
+        );
+    }
+    let canonical = evaluate_run_heading(&run, false, &d).unwrap().metrics;
+    let random = evaluate_run_heading(&run, true, &d).unwrap().metrics;
+    // The same points up to rounding: each figure agrees to far below a reading's differences between headings.
+    let figures = |m: &artigraph::eval::metrics::DecompositionMetrics| {
+        let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&json(m)).unwrap();
+        v.into_iter()
+            .map(|(k, v)| (k, v.as_f64()))
+            .collect::<Vec<_>>()
+    };
+    for ((key, a), (_, b)) in figures(&canonical).into_iter().zip(figures(&random)) {
+        let same = match (a, b) {
+            (Some(a), Some(b)) => (a - b).abs() <= 1e-4 * a.abs().max(1.0),
+            (a, b) => a == b,
+        };
+        assert!(
+            same,
+            "{key}: {a:?} at the canonical heading, {b:?} at a random one"
+        );
+    }
     save_run_config(&config).unwrap();
 
     // From other code: labels are arbitrary integers and come back as given.

@@ -5,8 +5,10 @@ mod common;
 use artigraph::asset::synthetic::Category;
 use artigraph::cloud::{CaptureConfig, sample_state};
 use artigraph::eval::metrics::{JointAxis, ObjectPrediction};
-use artigraph::eval::turns::{average_turned, turn_angles, turn_vector, turned_sample};
-use artigraph::graph::{GraphSample, pose_rng};
+use artigraph::eval::turns::{
+    at_principal_headings, average_turned, turn_angles, turn_vector, turned_sample,
+};
+use artigraph::graph::{GraphDataset, GraphSample, pose_rng};
 
 fn prediction(axis: [f32; 3], pivot: [f32; 3], conf: f32) -> ObjectPrediction {
     ObjectPrediction {
@@ -96,16 +98,21 @@ fn an_axis_read_backwards_counts_as_the_same_axis() {
     assert!(close(&mean.conf_logit, &[1.0, -1.0]));
 }
 
-#[test]
-fn a_turned_sample_turns_its_cloud_axes_and_pivots_and_keeps_its_targets() {
-    let dir = tempfile::tempdir().unwrap();
-    let model = common::synthetic_model(dir.path(), Category::StorageFurniture, 0, 3);
+/// A captured cabinet with its joints' axes and pivots.
+fn cabinet_sample(dir: &std::path::Path) -> GraphSample {
+    let model = common::synthetic_model(dir, Category::StorageFurniture, 0, 3);
     let mut rng = pose_rng(0, model.object.id(), 0);
     let q = sample_state(&model.object, &mut rng);
     let cloud = model
         .capture(&q, &CaptureConfig::new().with_num_points(128), &mut rng)
         .unwrap();
-    let sample = GraphSample::new(&model, cloud, &q, &common::name_table()).unwrap();
+    GraphSample::new(&model, cloud, &q, &common::name_table()).unwrap()
+}
+
+#[test]
+fn a_turned_sample_turns_its_cloud_axes_and_pivots_and_keeps_its_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let sample = cabinet_sample(dir.path());
     assert!(sample.edges.iter().any(|e| e.axis.is_some()));
     let angle = 0.7;
     let t = turned_sample(&sample, angle);
@@ -124,6 +131,44 @@ fn a_turned_sample_turns_its_cloud_axes_and_pivots_and_keeps_its_targets() {
         }
         if let (Some(a), Some(b)) = (e.pivot, f.pivot) {
             assert!(close(&turn_vector(a, angle), &b));
+        }
+    }
+}
+
+/// A run trained at random headings reads its held-out clouds at their principal headings, as `Decomposer` reads a
+/// scan: the same cloud at any heading is then read as the same points, axes and pivots.
+#[test]
+fn a_cloud_at_any_heading_is_read_at_the_same_principal_heading() {
+    let dir = tempfile::tempdir().unwrap();
+    let sample = cabinet_sample(dir.path());
+    let read = |angle: f64| {
+        at_principal_headings(&GraphDataset {
+            samples: vec![turned_sample(&sample, angle)],
+        })
+        .samples
+        .remove(0)
+    };
+    let at_own = read(0.0);
+    // The cabinet's own heading is not its principal one, so the reading turns it.
+    assert!(!close(
+        at_own.points.as_flattened(),
+        sample.points.as_flattened()
+    ));
+    for angle in [0.4, 1.9, -2.6] {
+        let other = read(angle);
+        let near = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-4);
+        assert!(
+            near(other.points.as_flattened(), at_own.points.as_flattened()),
+            "{angle}"
+        );
+        for (e, f) in at_own.edges.iter().zip(&other.edges) {
+            assert_eq!(e.axis.is_some(), f.axis.is_some());
+            if let (Some(a), Some(b)) = (e.axis, f.axis) {
+                assert!(near(&a, &b), "{angle}: {a:?} against {b:?}");
+            }
+            if let (Some(a), Some(b)) = (e.pivot, f.pivot) {
+                assert!(near(&a, &b), "{angle}: {a:?} against {b:?}");
+            }
         }
     }
 }

@@ -8,7 +8,7 @@ use burn::prelude::*;
 use super::metrics::NameConfusion;
 use super::prepared::{gnn_for_iterations, prepare};
 use super::report::ReportRow;
-use super::turns::{turn_angles, turned_dataset};
+use super::turns::{at_principal_headings, turn_angles, turned_dataset};
 use crate::asset::object_dirs;
 use crate::error::Error;
 use crate::graph::{DataSource, GraphDataset, distinct_objects};
@@ -80,8 +80,8 @@ pub fn evaluate_run_split(
 
 /// [`evaluate_run`] with every test cloud at the objects' own heading (`turned` false) or turned by a random
 /// heading about z (drawn per cloud after its pose and labels, so that the objects, states and labels are the
-/// same either way), whatever the run trained on. The split is captured afresh in memory; the run's cached
-/// embeddings are left as they are.
+/// same either way), whatever the run trained on, then read as the run reads a scan. The split is captured
+/// afresh in memory; the run's cached embeddings are left as they are.
 pub fn evaluate_run_heading(
     run_dir: &Path,
     turned: bool,
@@ -91,7 +91,7 @@ pub fn evaluate_run_heading(
     let config = &run.config;
     let mut data = config.parts_data.clone();
     data.capture.random_yaw = Some(turned);
-    let test = data.build()?.test;
+    let test = read_as_trained(config, data.build()?.test);
     let views = turned_views(config, &run.tokenizer, &test, device)?;
     let metrics = accumulate_turned(&run.gnn, &views, Arc::new(run.names), device).summary();
     Ok(ReportRow {
@@ -105,6 +105,16 @@ pub fn evaluate_run_heading(
         samples: views[0].1.items.len(),
         metrics,
     })
+}
+
+/// `samples` as the run reads a scan: each at its principal heading for a run trained at random headings (as
+/// its own held-out splits are), else as they stand.
+fn read_as_trained(config: &RunConfig, samples: GraphDataset) -> GraphDataset {
+    if config.parts_data.capture.reads_at_principal_heading() {
+        at_principal_headings(&samples)
+    } else {
+        samples
+    }
 }
 
 /// `samples` read at each of the run's turns ([`crate::eval::turns`]), each view encoded in memory.
@@ -168,9 +178,12 @@ pub fn evaluate_data(
     let (kept, skipped) = DataSource::new(data.display().to_string())
         .load(poses)?
         .sample(&capture, config.parts_data.seed, &table);
-    let samples = GraphDataset {
-        samples: kept.into_iter().flat_map(|o| o.samples).collect(),
-    };
+    let samples = read_as_trained(
+        &config,
+        GraphDataset {
+            samples: kept.into_iter().flat_map(|o| o.samples).collect(),
+        },
+    );
     let views = turned_views(&config, &tokenizer, &samples, device)?;
     let table = Arc::new(table);
     let acc = accumulate_turned(&gnn, &views, table.clone(), device);

@@ -6,7 +6,7 @@ use std::f64::consts::TAU;
 use nalgebra::{Matrix3, Vector3};
 
 use super::metrics::{JointAxis, ObjectPrediction};
-use crate::cloud::turn_about_z;
+use crate::cloud::{principal_heading, turn_about_z};
 use crate::graph::{GraphDataset, GraphSample};
 
 /// The headings of `turns` readings, a whole turn apart divided evenly: 0, 2π/turns, ….
@@ -27,6 +27,19 @@ pub fn turned_sample(sample: &GraphSample, angle: f64) -> GraphSample {
         edge.pivot = edge.pivot.map(|p| turn_vector(p, angle));
     }
     turned
+}
+
+/// Every sample of `data` turned to its own principal heading ([`principal_heading`]), as [`crate::Decomposer`]
+/// turns a scan for a run trained at random headings: the clouds as such a run reads them, so that its figures
+/// are the ones a scan at any heading gets.
+pub fn at_principal_headings(data: &GraphDataset) -> GraphDataset {
+    GraphDataset {
+        samples: data
+            .samples
+            .iter()
+            .map(|s| turned_sample(s, -principal_heading(&s.points)))
+            .collect(),
+    }
 }
 
 /// Every sample of `data` turned by `angle`.

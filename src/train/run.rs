@@ -21,7 +21,7 @@ use crate::atomic::write_atomic;
 use crate::cloud::{ChamferFloor, chamfer_floor};
 use crate::error::Error;
 use crate::eval::metrics::DecompositionMetrics;
-use crate::eval::turns::{turn_angles, turned_dataset};
+use crate::eval::turns::{at_principal_headings, turn_angles, turned_dataset};
 use crate::graph::NameTable;
 use crate::graph::{DataSource, DatasetConfig, category_key, distinct_objects};
 use crate::graph::{GraphDataset, SplitDatasets};
@@ -437,7 +437,21 @@ pub fn ensure_part_embeddings_with(
     valid_turns: bool,
 ) -> crate::Result<PartData> {
     let clock = StageClock::start("parts data");
-    let splits = build_reported(config, &config.parts_data, "parts")?;
+    let mut splits = build_reported(config, &config.parts_data, "parts")?;
+    // A run trained at random headings reads a scan at its principal heading, and its held-out clouds are read
+    // so too: its figures are then what a scan at any heading gets. Their ψ are cached under their own names.
+    let principal = config.parts_data.capture.reads_at_principal_heading();
+    if principal {
+        splits.valid = at_principal_headings(&splits.valid);
+        splits.test = at_principal_headings(&splits.test);
+    }
+    let held = |name: &str| {
+        if principal {
+            format!("{name}-principal")
+        } else {
+            name.to_string()
+        }
+    };
     let (objects, clouds) = split_sizes(&splits);
     // Recorded only with the encoding: an evaluation that reuses the cache leaves the training run's record.
     let loading = clock.stop(objects, clouds, false);
@@ -456,8 +470,8 @@ pub fn ensure_part_embeddings_with(
     };
     let clock = StageClock::start("part embeddings");
     let (train, a) = encode("train", &splits.train)?;
-    let (valid, b) = encode("valid", &splits.valid)?;
-    let (test, c) = encode("test", &splits.test)?;
+    let (valid, b) = encode(&held("valid"), &splits.valid)?;
+    let (test, c) = encode(&held("test"), &splits.test)?;
     let turns = config.gnn.model.turns.unwrap_or(1);
     let mut d = false;
     let mut turned =
@@ -471,9 +485,9 @@ pub fn ensure_part_embeddings_with(
             }
             Ok(out)
         };
-    let test_turns = turned("test", &splits.test)?;
+    let test_turns = turned(&held("test"), &splits.test)?;
     let valid_turns = if valid_turns {
-        turned("valid", &splits.valid)?
+        turned(&held("valid"), &splits.valid)?
     } else {
         Vec::new()
     };
