@@ -151,11 +151,15 @@ fn a_run_stopped_at_any_episode_resumes_to_the_same_agent() {
     // still names episode 2's.
     std::fs::create_dir_all(stopped.join("agent-3")).unwrap();
     std::fs::write(stopped.join("agent-3/actor.bpk"), b"torn").unwrap();
+    // And an older checkpoint's files, left by a kill after its successor's progress.json was written.
+    std::fs::create_dir_all(stopped.join("agent-1")).unwrap();
+    std::fs::write(stopped.join("buffer-1.bin"), b"stale").unwrap();
     let resumed = train(&stopped, &tiny(4), &device, true).unwrap();
     assert!(outcome(&stopped, &resumed, Setting::WithArti, &device) == reference);
     // Only the last checkpoint's files are kept.
     assert!(stopped.join("agent-4").is_dir() && stopped.join("buffer-4.bin").is_file());
     assert!(!stopped.join("agent-3").exists() && !stopped.join("buffer-2.bin").exists());
+    assert!(!stopped.join("agent-1").exists() && !stopped.join("buffer-1.bin").exists());
 }
 
 /// The decomposer the shipped with-predicted-arti runs read with (configs/rl_door.json's run, committed).

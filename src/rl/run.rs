@@ -253,31 +253,42 @@ fn run_curve(config: &RlConfig, progress: &Progress) -> Curve {
 
 /// Writes a checkpoint: the agent and buffer under names numbered by the episode count, then `progress.json`,
 /// which names them, atomically and last. A kill at any moment leaves the previous `progress.json` with the files
-/// it names, so a resume always starts from one consistent checkpoint; the older files go once the new one is in.
+/// it names, so a resume always starts from one consistent checkpoint; every older one's files go once the new one
+/// is in.
 fn checkpoint(
     dir: &Path,
     agent: &Sac,
     buffer: &ReplayBuffer,
     progress: &mut Progress,
 ) -> crate::Result<()> {
-    let before = progress.snapshot;
     progress.snapshot = Some(progress.episodes.len());
     agent.save(&progress.agent_dir(dir))?;
     write_atomic(&progress.buffer_file(dir), &buffer.to_bytes())?;
     write_atomic(&dir.join("curve.csv"), curve_csv(progress).as_bytes())?;
     write_json(&dir.join("progress.json"), progress)?;
-    if before != progress.snapshot {
-        let old = Progress {
-            snapshot: before,
-            ..Progress::default()
+    remove_other_snapshots(dir, progress)
+}
+
+/// Removes every checkpoint's agent folder and buffer file in `dir` but `progress`'s: the one before it, and any
+/// older one a kill left behind between writing `progress.json` and removing those.
+fn remove_other_snapshots(dir: &Path, progress: &Progress) -> crate::Result<()> {
+    let (agent, buffer) = (progress.agent_dir(dir), progress.buffer_file(dir));
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    for entry in entries {
+        let path = entry.map_err(|e| Error::io(dir, e))?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let numbered = |prefix: &str, suffix: &str| {
+            name.strip_prefix(prefix)
+                .and_then(|rest| rest.strip_suffix(suffix))
+                .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
         };
-        let agent_dir = old.agent_dir(dir);
-        if agent_dir.exists() {
-            std::fs::remove_dir_all(&agent_dir).map_err(|e| Error::io(&agent_dir, e))?;
-        }
-        let buffer_file = old.buffer_file(dir);
-        if buffer_file.exists() {
-            std::fs::remove_file(&buffer_file).map_err(|e| Error::io(&buffer_file, e))?;
+        if path.is_dir() && path != agent && (name == "agent" || numbered("agent-", "")) {
+            std::fs::remove_dir_all(&path).map_err(|e| Error::io(&path, e))?;
+        } else if path.is_file()
+            && path != buffer
+            && (name == "buffer.bin" || numbered("buffer-", ".bin"))
+        {
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
         }
     }
     Ok(())
