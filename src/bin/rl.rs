@@ -42,7 +42,7 @@ enum Command {
         setting: Setting,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        #[arg(long, default_value_t = 300)]
+        #[arg(long, default_value_t = 350)]
         episodes: usize,
         #[arg(long)]
         out: PathBuf,
@@ -77,7 +77,7 @@ enum Command {
     },
     /// Both settings over --seeds, then Table 2 (to stdout and OUT/table2.md, rows in OUT/table2.json).
     Experiment {
-        #[arg(long, default_value_t = 300)]
+        #[arg(long, default_value_t = 350)]
         episodes: usize,
         #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
         seeds: Vec<u64>,

@@ -31,7 +31,7 @@ pub struct RlConfig {
     pub setting: Setting,
     #[config(default = 0)]
     pub seed: u64,
-    #[config(default = 300)]
+    #[config(default = 350)]
     pub episodes: usize,
     /// SAC with its Bellman targets bounded by the door's largest reward, [`MAX_REWARD`].
     #[config(default = "SacConfig::new().with_reward_max(Some(MAX_REWARD))")]
