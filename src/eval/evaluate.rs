@@ -8,7 +8,7 @@ use burn::prelude::*;
 use super::metrics::NameConfusion;
 use super::prepared::{gnn_for_iterations, prepare};
 use super::report::ReportRow;
-use super::turns::{at_principal_headings, turn_angles, turned_dataset};
+use super::turns::{read_as_trained, turn_angles, turned_dataset};
 use crate::asset::object_dirs;
 use crate::error::Error;
 use crate::graph::{DataSource, GraphDataset, distinct_objects};
@@ -91,7 +91,7 @@ pub fn evaluate_run_heading(
     let config = &run.config;
     let mut data = config.parts_data.clone();
     data.capture.random_yaw = Some(turned);
-    let test = read_as_trained(config, data.build()?.test);
+    let test = read_as_trained(&config.parts_data.capture, data.build()?.test);
     let views = turned_views(config, &run.tokenizer, &test, device)?;
     let metrics = accumulate_turned(&run.gnn, &views, Arc::new(run.names), device).summary();
     Ok(ReportRow {
@@ -105,16 +105,6 @@ pub fn evaluate_run_heading(
         samples: views[0].1.items.len(),
         metrics,
     })
-}
-
-/// `samples` as the run reads a scan: each at its principal heading for a run trained at random headings (as
-/// its own held-out splits are), else as they stand.
-fn read_as_trained(config: &RunConfig, samples: GraphDataset) -> GraphDataset {
-    if config.parts_data.capture.reads_at_principal_heading() {
-        at_principal_headings(&samples)
-    } else {
-        samples
-    }
 }
 
 /// `samples` read at each of the run's turns ([`crate::eval::turns`]), each view encoded in memory.
@@ -179,7 +169,7 @@ pub fn evaluate_data(
         .load(poses)?
         .sample(&capture, config.parts_data.seed, &table);
     let samples = read_as_trained(
-        &config,
+        &config.parts_data.capture,
         GraphDataset {
             samples: kept.into_iter().flat_map(|o| o.samples).collect(),
         },

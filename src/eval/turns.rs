@@ -6,7 +6,7 @@ use std::f64::consts::TAU;
 use nalgebra::{Matrix3, Vector3};
 
 use super::metrics::{JointAxis, ObjectPrediction};
-use crate::cloud::{principal_heading, turn_about_z};
+use crate::cloud::{CaptureConfig, principal_heading, turn_about_z};
 use crate::graph::{GraphDataset, GraphSample};
 
 /// The headings of `turns` readings, a whole turn apart divided evenly: 0, 2π/turns, ….
@@ -39,6 +39,16 @@ pub fn at_principal_headings(data: &GraphDataset) -> GraphDataset {
             .iter()
             .map(|s| turned_sample(s, -principal_heading(&s.points)))
             .collect(),
+    }
+}
+
+/// `data` as a run trained on clouds captured with `capture` reads a scan: at each cloud's principal heading for a
+/// run trained at random headings ([`at_principal_headings`]), else as it stands.
+pub fn read_as_trained(capture: &CaptureConfig, data: GraphDataset) -> GraphDataset {
+    if capture.reads_at_principal_heading() {
+        at_principal_headings(&data)
+    } else {
+        data
     }
 }
 

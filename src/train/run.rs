@@ -21,7 +21,7 @@ use crate::atomic::write_atomic;
 use crate::cloud::{ChamferFloor, chamfer_floor};
 use crate::error::Error;
 use crate::eval::metrics::DecompositionMetrics;
-use crate::eval::turns::{at_principal_headings, turn_angles, turned_dataset};
+use crate::eval::turns::{read_as_trained, turn_angles, turned_dataset};
 use crate::graph::NameTable;
 use crate::graph::{DataSource, DatasetConfig, category_key, distinct_objects};
 use crate::graph::{GraphDataset, SplitDatasets};
@@ -440,11 +440,10 @@ pub fn ensure_part_embeddings_with(
     let mut splits = build_reported(config, &config.parts_data, "parts")?;
     // A run trained at random headings reads a scan at its principal heading, and its held-out clouds are read
     // so too: its figures are then what a scan at any heading gets. Their ψ are cached under their own names.
-    let principal = config.parts_data.capture.reads_at_principal_heading();
-    if principal {
-        splits.valid = at_principal_headings(&splits.valid);
-        splits.test = at_principal_headings(&splits.test);
-    }
+    let capture = &config.parts_data.capture;
+    let principal = capture.reads_at_principal_heading();
+    splits.valid = read_as_trained(capture, std::mem::take(&mut splits.valid));
+    splits.test = read_as_trained(capture, std::mem::take(&mut splits.test));
     let held = |name: &str| {
         if principal {
             format!("{name}-principal")
