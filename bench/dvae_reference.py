@@ -2,10 +2,10 @@
 
 One optimiser step (forward with soft Gumbel-softmax samples at temperature 1, Chamfer-L1 of the coarse and fine
 points plus 0.1 * KL, backward, Adam at 1e-3) on 32 clouds of 1024 points, grouped once beforehand by FPS and kNN
-in plain torch (64 groups of 32 points, the centres' 4-nearest-neighbour graph), as the Rust case groups on the
-host before timing. Sizes follow `DvaeConfig`: `--config default` is configs/default.json's tokenizer (with
-`fold_frame`), `--config paper` is configs/dvae_paper.json's (Point-BERT's widths, 8192 tokens of 768, its
-folding decoder). The clouds are random points on a unit sphere: the work does not depend on the data.
+in plain torch (64 groups of 32 points, the centres' k-nearest-neighbour graph), as the Rust case groups on the
+host before timing. Sizes follow `DvaeConfig`: `--config default` is configs/default.json's tokenizer (k = 16,
+`fold_frame`, and the decoder's centre offsets), `--config paper` is configs/dvae_paper.json's (Point-BERT's
+k = 4, widths, 8192 tokens of 768, its folding decoder). The clouds are random points on a unit sphere: the work does not depend on the data.
 
     python bench/dvae_reference.py --threads 2 --json dvae_peer.json
 """
@@ -18,11 +18,11 @@ from peer import parser, report, start, timed
 
 CONFIGS = {
     "default": dict(hidden=(32, 64, 64), enc=64, tokens=256, token_dim=256, width=16, dec=64, mlp=128, fold=32,
-                    scale=10.0, frame=True),
+                    scale=10.0, frame=True, k=16, offsets=True),
     "paper": dict(hidden=(128, 256, 512), enc=256, tokens=8192, token_dim=768, width=128, dec=256, mlp=1024,
-                  fold=512, scale=1.0, frame=False),
+                  fold=512, scale=1.0, frame=False, k=4, offsets=False),
 }
-GROUPS, GROUP_SIZE, K, GRID = 64, 32, 4, 0.05
+GROUPS, GROUP_SIZE, GRID = 64, 32, 0.05
 
 
 def fps(points, n):
@@ -37,15 +37,15 @@ def fps(points, n):
     return picked
 
 
-def group(clouds):
-    """[B, N, 3] -> neighbourhoods [B*G, M, 3] (recentred), centres [B, G, 3], centre kNN rows [B*G*K]."""
+def group(clouds, k):
+    """[B, N, 3] -> neighbourhoods [B*G, M, 3] (recentred), centres [B, G, 3], centre kNN rows [B*G*k]."""
     hoods, centres, knn = [], [], []
     for b, cloud in enumerate(clouds):
         c = cloud[fps(cloud, GROUPS)]
         idx = torch.cdist(c, cloud).topk(GROUP_SIZE, largest=False).indices
         hoods.append(cloud[idx] - c[:, None])
         centres.append(c)
-        knn.append(torch.cdist(c, c).topk(K, largest=False).indices + b * GROUPS)
+        knn.append(torch.cdist(c, c).topk(k, largest=False).indices + b * GROUPS)
     return torch.cat(hoods), torch.stack(centres), torch.cat(knn).reshape(-1)
 
 
@@ -56,11 +56,12 @@ class EdgeConv(nn.Module):
 
     def forward(self, x, knn, batch):
         rows, c = x.shape
-        xj = x[knn].reshape(rows, K, c)
-        xi = x[:, None].expand(rows, K, c)
-        h = self.linear(torch.cat([xj - xi, xi], 2))  # [rows, K, out]
+        k = knn.shape[0] // rows
+        xj = x[knn].reshape(rows, k, c)
+        xi = x[:, None].expand(rows, k, c)
+        h = self.linear(torch.cat([xj - xi, xi], 2))  # [rows, k, out]
         h = self.norm(h.reshape(batch, -1, h.shape[2]).transpose(1, 2)).transpose(1, 2)
-        return F.leaky_relu(h, 0.2).reshape(rows, K, -1).amax(1)
+        return F.leaky_relu(h, 0.2).reshape(rows, k, -1).amax(1)
 
 
 class Dgcnn(nn.Module):
@@ -127,11 +128,11 @@ class Folding(nn.Module):
 class Dvae(nn.Module):
     def __init__(self, c):
         super().__init__()
-        self.scale = c["scale"]
+        self.scale, self.offsets = c["scale"], c["offsets"]
         self.encoder = Encoder(c["hidden"], c["enc"])
         self.dgcnn_logits = Dgcnn(c["enc"], c["width"], c["tokens"])
         self.codebook = nn.Parameter(torch.randn(c["tokens"], c["token_dim"]))
-        self.dgcnn_decode = Dgcnn(c["token_dim"], c["width"], c["dec"])
+        self.dgcnn_decode = Dgcnn(c["token_dim"] + 3 * c["k"] * c["offsets"], c["width"], c["dec"])
         self.decoder = Folding(c["dec"], c["mlp"], c["fold"], c["scale"], c["frame"])
 
     def forward(self, hoods, centres, knn, temperature):
@@ -139,6 +140,10 @@ class Dvae(nn.Module):
         logits = self.dgcnn_logits(self.encoder(hoods * self.scale).reshape(batch, g, -1), knn)
         sample = F.gumbel_softmax(logits, tau=temperature, hard=False, dim=2)
         tokens = sample.reshape(batch * g, -1) @ self.codebook
+        if self.offsets:  # each centre's offsets to its k nearest centres, beside its token
+            flat = centres.reshape(batch * g, 3)
+            tokens = torch.cat([tokens, ((flat[knn].reshape(batch * g, -1, 3) - flat[:, None]) * self.scale)
+                                .reshape(batch * g, -1)], 1)
         f = self.dgcnn_decode(tokens.reshape(batch, g, -1), knn)
         coarse, fine = self.decoder(f.reshape(batch * g, -1))
         return logits, coarse / self.scale, fine / self.scale
@@ -159,7 +164,7 @@ def loss_of(model, hoods, centres, knn):
 def dvae_train(name, repeats):
     torch.manual_seed(0)
     clouds = F.normalize(torch.randn(32, 1024, 3), dim=2)
-    hoods, centres, knn = group(clouds)
+    hoods, centres, knn = group(clouds, CONFIGS[name]["k"])
     model = Dvae(CONFIGS[name])
     model.train()
     optim = torch.optim.Adam(model.parameters(), lr=1e-3, eps=1e-5)

@@ -243,7 +243,7 @@ fn grouped_clouds(count: usize, config: &DvaeConfig) -> Vec<GroupedCloud> {
                 cloud.points,
                 cloud.labels,
                 &config.grouping,
-                config.dgcnn_k,
+                config.neighbours(),
                 i as u64,
             ))
         })

@@ -275,7 +275,7 @@ impl Decomposer {
             input.points.clone(),
             input.labels.clone(),
             &model.grouping,
-            model.dgcnn_k,
+            model.neighbours(),
             self.config.tokenizer.seed,
         )
     }

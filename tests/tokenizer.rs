@@ -7,7 +7,7 @@ use std::collections::BTreeSet;
 use artigraph::cloud::{Grouping, GroupingConfig, farthest_point_sampling, knn};
 use artigraph::device::DeviceChoice;
 use artigraph::model::chamfer::{chamfer_l1, chamfer_l2};
-use artigraph::model::dvae::{DiscreteVae, DvaeConfig};
+use artigraph::model::dvae::{DiscreteVae, DvaeConfig, GroupedClouds};
 use artigraph::model::pooling::PoolingConfig;
 use artigraph::train::dvae::load_tokenizer;
 use artigraph::train::embeddings::{cloud_tensor, labels_tensor, members_tensor};
@@ -288,7 +288,7 @@ fn tiny_batch(config: &DvaeConfig, n: usize) -> Vec<GroupedCloud> {
                 cloud(64, 20 + i as u64),
                 vec![0; 64],
                 &config.grouping,
-                config.dgcnn_k,
+                config.neighbours(),
                 i as u64,
             )
         })
@@ -297,7 +297,12 @@ fn tiny_batch(config: &DvaeConfig, n: usize) -> Vec<GroupedCloud> {
 
 #[test]
 fn a_few_optimiser_steps_lower_the_reconstruction_loss() {
-    let config = tiny();
+    for offsets in [false, true] {
+        lower_the_reconstruction_loss(tiny().with_decoder_centre_offsets(Some(offsets)));
+    }
+}
+
+fn lower_the_reconstruction_loss(config: DvaeConfig) {
     let device = device().autodiff();
     device.seed(7);
     let items = tiny_batch(&config, 4);
@@ -319,7 +324,45 @@ fn a_few_optimiser_steps_lower_the_reconstruction_loss() {
         model = optim.step(3e-3, model, grads);
     }
     let after = recon(&model);
-    assert!(after < 0.8 * before, "Chamfer-L1 {before} -> {after}");
+    assert!(
+        after < 0.8 * before,
+        "Chamfer-L1 {before} -> {after} (centre offsets {})",
+        config.centre_offsets()
+    );
+}
+
+#[test]
+fn the_decoder_sees_the_centres_layout_only_with_centre_offsets() {
+    let d = device();
+    let items = tiny_batch(&tiny(), 2);
+    let input = grouped_tensors(&items, &d);
+    // The same groups and graph, the centres moved: all shifted by one vector, or spread twice as far apart.
+    let moved = |f: &dyn Fn(Tensor<3>) -> Tensor<3>| GroupedClouds {
+        centres: f(input.centres.clone()),
+        ..input.clone()
+    };
+    let shifted = moved(&|c| c + 0.3);
+    let spread = moved(&|c| c * 2.0);
+    let fine = |model: &DiscreteVae, input: &GroupedClouds| model.reconstruct(input).fine;
+    let close = |a: Tensor<3>, b: Tensor<3>| (a - b).abs().max().into_scalar::<f32>() < 1e-5;
+    // Point-BERT's decoder uses the centres only through the graph: neither move reaches it. A config written
+    // before the option reads as that form.
+    let json = serde_json::to_string(&tiny()).unwrap();
+    let field = ",\"decoder_centre_offsets\":true";
+    assert!(json.contains(field), "{json}");
+    let plain: DvaeConfig = serde_json::from_str(&json.replace(field, "")).unwrap();
+    assert_eq!(plain.decoder_centre_offsets, None);
+    assert!(!plain.centre_offsets() && tiny().centre_offsets());
+    let model = plain.init(&d);
+    assert!(close(fine(&model, &input), fine(&model, &shifted)));
+    assert!(close(fine(&model, &input), fine(&model, &spread)));
+    // With the offsets it sees the layout but not where the cloud sits.
+    let model = tiny().init(&d);
+    assert!(close(fine(&model, &input), fine(&model, &shifted)));
+    assert!(!close(fine(&model, &input), fine(&model, &spread)));
+    // The tokens, and so φ, come from the encoder alone either way.
+    let (phi, _) = model.encode(&input);
+    assert_eq!(phi.into_data(), model.encode(&spread).0.into_data());
 }
 
 #[test]

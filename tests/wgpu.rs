@@ -93,7 +93,13 @@ fn tokenizer_steps_on_wgpu_follow_ndarray() {
             let points = (0..128)
                 .map(|_| [0; 3].map(|_: i32| rng.random_range(-0.5f32..0.5)))
                 .collect();
-            GroupedCloud::new(points, vec![0; 128], &config.grouping, config.dgcnn_k, i)
+            GroupedCloud::new(
+                points,
+                vec![0; 128],
+                &config.grouping,
+                config.neighbours(),
+                i,
+            )
         })
         .collect();
     let on_cpu = tokenizer_curve(&model, &items, &device);

@@ -192,7 +192,7 @@ pub fn group_dataset(data: &GraphDataset, model: &DvaeConfig, seed: u64) -> Grou
                 s.points.clone(),
                 s.labels.clone(),
                 &model.grouping,
-                model.dgcnn_k,
+                model.neighbours(),
                 seed ^ i as u64,
             )
         })

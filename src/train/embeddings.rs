@@ -224,7 +224,7 @@ pub fn encode_cloud(
         points.to_vec(),
         vec![0; points.len()],
         &config.grouping,
-        config.dgcnn_k,
+        config.neighbours(),
         seed,
     );
     let (phi, tokens) = tokenizer.encode(&grouped_tensors(std::slice::from_ref(&cloud), device));

@@ -26,8 +26,9 @@ use crate::ops::softmax::softmax_last;
 pub struct DvaeConfig {
     #[config(default = "GroupingConfig::new()")]
     pub grouping: GroupingConfig,
-    /// Neighbours per centre in the DGCNN graph.
-    #[config(default = 4)]
+    /// Neighbours per centre in the DGCNN graph, and the offsets the decoder sees with
+    /// [`decoder_centre_offsets`](Self::decoder_centre_offsets). Point-BERT: 4.
+    #[config(default = 16)]
     pub dgcnn_k: usize,
     /// Point-BERT: [128, 256, 512].
     #[config(default = "[32, 64, 64]")]
@@ -64,9 +65,25 @@ pub struct DvaeConfig {
     /// there the coarse points themselves are placed poorly (`cd_l1_coarse`). Point-BERT: false.
     #[config(default = true)]
     pub fold_frame: bool,
+    /// Give the decoding DGCNN each centre's offsets to its k nearest centres beside its token. Point-BERT's
+    /// decoder uses the centres only to build its graph, so a group's extent and orientation must come through
+    /// one token of `num_tokens`; the centres are part of the encoding and already say much of both. Point-BERT:
+    /// `null` or false (a config written before the option reads as Point-BERT's form).
+    #[config(default = "Some(true)")]
+    pub decoder_centre_offsets: Option<bool>,
 }
 
 impl DvaeConfig {
+    /// Whether the decoder gets the centres' offsets ([`decoder_centre_offsets`](Self::decoder_centre_offsets)).
+    pub fn centre_offsets(&self) -> bool {
+        self.decoder_centre_offsets.unwrap_or(false)
+    }
+
+    /// Neighbours per centre as built: `dgcnn_k`, or every centre when there are fewer groups than that.
+    pub fn neighbours(&self) -> usize {
+        self.dgcnn_k.min(self.grouping.num_groups)
+    }
+
     pub fn init(&self, device: &Device) -> DiscreteVae {
         DiscreteVae {
             encoder: GroupEncoder::new(self.encoder_hidden, self.encoder_dim, device),
@@ -76,7 +93,12 @@ impl DvaeConfig {
                 Distribution::Normal(0.0, 1.0),
                 device,
             )),
-            dgcnn_decode: Dgcnn::new(self.token_dim, self.dgcnn_width, self.decoder_dim, device),
+            dgcnn_decode: Dgcnn::new(
+                self.token_dim + self.centre_offsets() as usize * 3 * self.neighbours(),
+                self.dgcnn_width,
+                self.decoder_dim,
+                device,
+            ),
             decoder: FoldingDecoder::new(
                 self.decoder_dim,
                 self.decoder_mlp_hidden,
@@ -86,8 +108,9 @@ impl DvaeConfig {
                 self.fold_frame,
                 device,
             ),
-            dgcnn_k: self.dgcnn_k,
+            dgcnn_k: self.neighbours(),
             point_scale: self.point_scale,
+            centre_offsets: self.centre_offsets(),
         }
     }
 }
@@ -101,6 +124,7 @@ pub struct DiscreteVae {
     decoder: FoldingDecoder,
     dgcnn_k: usize,
     point_scale: f64,
+    centre_offsets: bool,
 }
 
 /// The tokenizer's input: grouped clouds, with the centres' neighbour graph built on the host.
@@ -220,7 +244,10 @@ impl DiscreteVae {
     /// Codebook mixing by `sample` ([batch · G, N]), then the DGCNN and the folding decoder.
     fn decode(&self, input: &GroupedClouds, logits: Tensor<3>, sample: Tensor<2>) -> DvaeOutput {
         let [batch, g, _] = input.centres.dims();
-        let tokens = affine_rows(sample, self.codebook.val(), None); // [batch·G, token_dim]
+        let mut tokens = affine_rows(sample, self.codebook.val(), None); // [batch·G, token_dim]
+        if self.centre_offsets {
+            tokens = Tensor::cat(vec![tokens, self.centre_offsets(input)], 1);
+        }
         let d = tokens.dims()[1];
         let f = self.dgcnn_decode.forward(
             tokens.reshape([batch, g, d]),
@@ -234,6 +261,20 @@ impl DiscreteVae {
             coarse: coarse / self.point_scale,
             fine: fine / self.point_scale,
         }
+    }
+
+    /// [batch · G, 3k]: each centre's offsets to its k nearest centres (itself first, so the first three are 0),
+    /// nearest first, at the networks' scale.
+    fn centre_offsets(&self, input: &GroupedClouds) -> Tensor<2> {
+        let [batch, g, _] = input.centres.dims();
+        let rows = batch * g;
+        let k = self.dgcnn_k;
+        let centres = input.centres.clone().reshape([rows, 3]);
+        let neighbours = centres
+            .clone()
+            .select(0, input.centre_knn.clone())
+            .reshape([rows, k, 3]);
+        ((neighbours - centres.unsqueeze_dim::<3>(1)) * self.point_scale).reshape([rows, 3 * k])
     }
 
     /// Chamfer-L1(coarse) + Chamfer-L1(fine) + `kl_weight` · KL(q̄ ‖ uniform), q̄ the token distribution averaged
