@@ -509,3 +509,30 @@ fn encoding_a_cloud_gives_centres_groups_and_codebook_vectors() {
         "frozen encoding is deterministic"
     );
 }
+
+/// A run's tokenizer is reused only with the model it was trained with: a changed size is named with its remedy
+/// instead of failing as a shape mismatch, and a missing `decoder_centre_offsets` reads as the false it was.
+#[test]
+fn a_reused_tokenizer_trained_with_another_model_is_named() {
+    use artigraph::train::run::{ensure_data, ensure_tokenizer, save_run_config};
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = common::tiny_run_config(dir.path());
+    config.tokenizer.model.decoder_centre_offsets = Some(false);
+    let d = device();
+    save_run_config(&config).unwrap();
+    ensure_data(&config.tokenizer_data, &config.generate).unwrap();
+    ensure_tokenizer(&config, &d, false).unwrap();
+    config.tokenizer.model.decoder_centre_offsets = None;
+    ensure_tokenizer(&config, &d, false).unwrap();
+    config.tokenizer.model.dgcnn_k = 2;
+    let err = ensure_tokenizer(&config, &d, false)
+        .map(|_| ())
+        .expect_err("a tokenizer of k = 16 read as k = 2")
+        .to_string();
+    assert!(
+        err.contains("tokenizer/config.json")
+            && err.contains("dgcnn_k 16 (this config: 2)")
+            && err.contains("remove"),
+        "{err}"
+    );
+}

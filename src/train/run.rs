@@ -25,7 +25,7 @@ use crate::eval::turns::{read_as_trained, turn_angles, turned_dataset};
 use crate::graph::NameTable;
 use crate::graph::{DataSource, DatasetConfig, category_key, distinct_objects};
 use crate::graph::{GraphDataset, SplitDatasets};
-use crate::model::dvae::DiscreteVae;
+use crate::model::dvae::{DiscreteVae, DvaeConfig};
 use crate::model::pooling::PoolingConfig;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -282,6 +282,7 @@ pub fn ensure_tokenizer(
         None
     };
     if let Some(report) = report {
+        check_trained_model(&dir, config)?;
         let model = load_tokenizer(&path, &config.tokenizer.model, device)?;
         println!("tokenizer: reusing {}", path.display());
         return Ok((model, report));
@@ -312,6 +313,55 @@ pub fn ensure_tokenizer(
     let json = serde_json::to_string_pretty(&report).unwrap_or_default();
     write_atomic(&dir.join(REPORT_FILE), json.as_bytes())?;
     Ok((model, report))
+}
+
+/// A tokenizer reused from `dir` must have been trained with this config's `tokenizer.model`: its own
+/// `config.json` says with which, so that a changed size or option is named with its remedy rather than met as a
+/// shape mismatch. (`decoder_centre_offsets` `null` and false are the same model.)
+fn check_trained_model(dir: &Path, config: &RunConfig) -> crate::Result<()> {
+    let path = dir.join("config.json");
+    let saved = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .and_then(|json| serde_json::from_value::<DvaeConfig>(json.get("model")?.clone()).ok());
+    // Without a readable record, loading the weights is the only check left.
+    let Some(saved) = saved else { return Ok(()) };
+    let fields = |model: &DvaeConfig| {
+        let mut model = model.clone();
+        model.decoder_centre_offsets = Some(model.centre_offsets());
+        match serde_json::to_value(&model) {
+            Ok(serde_json::Value::Object(fields)) => fields,
+            _ => Default::default(),
+        }
+    };
+    let (trained, wanted) = (fields(&saved), fields(&config.tokenizer.model));
+    let differ: Vec<String> = wanted
+        .iter()
+        .filter(|(key, value)| trained.get(*key) != Some(*value))
+        .map(|(key, value)| {
+            let was = trained.get(key).map_or("nothing".into(), |v| v.to_string());
+            format!("{key} {was} (this config: {value})")
+        })
+        .collect();
+    if differ.is_empty() {
+        return Ok(());
+    }
+    let remedy = match &config.tokenizer_run {
+        Some(other) => format!(
+            "train {other} again with this tokenizer.model, or set these fields to the shared tokenizer's"
+        ),
+        None => format!(
+            "remove {} to train it again, or set these fields back",
+            dir.display()
+        ),
+    };
+    Err(Error::Invalid {
+        path,
+        problem: format!(
+            "this tokenizer was trained with {}: {remedy}",
+            differ.join(", ")
+        ),
+    })
 }
 
 /// The distinct objects and the clouds of all three splits.
