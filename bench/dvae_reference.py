@@ -5,7 +5,8 @@ points plus 0.1 * KL, backward, Adam at 1e-3) on 32 clouds of 1024 points, group
 in plain torch (64 groups of 32 points, the centres' k-nearest-neighbour graph), as the Rust case groups on the
 host before timing. Sizes follow `DvaeConfig`: `--config default` is configs/default.json's tokenizer (k = 16,
 `fold_frame`, and the decoder's centre offsets), `--config paper` is configs/dvae_paper.json's (Point-BERT's
-k = 4, widths, 8192 tokens of 768, its folding decoder). The clouds are random points on a unit sphere: the work does not depend on the data.
+k = 4, widths, 8192 tokens of 768, its folding decoder). The clouds are random points on a unit sphere: the work
+does not depend on the data.
 
     python bench/dvae_reference.py --threads 2 --json dvae_peer.json
 """
