@@ -110,6 +110,45 @@ fn the_gnn_stage_trains_resumes_and_round_trips() {
 }
 
 #[test]
+fn an_ensemble_trains_through_the_learner_and_a_single_networks_checkpoint_is_not_one() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    let d = DeviceChoice::Ndarray.device();
+    let table = Arc::new(common::name_table());
+    let (train, valid) = (parts(12, 8), parts(6, 8));
+    let single = tiny_config(1);
+    let ensemble = single
+        .clone()
+        .with_model(single.model.clone().with_members(Some(2)));
+    let dir = tempfile::tempdir().unwrap();
+    let model = train_gnn(
+        &dir.path().join("ensemble"),
+        &train,
+        &valid,
+        table.clone(),
+        &ensemble,
+        &d,
+        false,
+    )
+    .unwrap();
+    let metrics = evaluate_gnn(&model, &valid, table.clone(), &d);
+    let loaded = load_gnn(&dir.path().join("ensemble/gnn.bpk"), &ensemble, &d).unwrap();
+    assert_eq!(evaluate_gnn(&loaded, &valid, table.clone(), &d), metrics);
+
+    train_gnn(
+        &dir.path().join("single"),
+        &train,
+        &valid,
+        table,
+        &single,
+        &d,
+        false,
+    )
+    .unwrap();
+    let err = load_gnn(&dir.path().join("single/gnn.bpk"), &ensemble, &d).unwrap_err();
+    assert!(err.to_string().contains("gnn.bpk"), "{err}");
+}
+
+#[test]
 fn a_resume_passes_over_a_torn_checkpoint_and_ends_bit_identical() {
     let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let d = DeviceChoice::Ndarray.device();

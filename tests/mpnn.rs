@@ -8,6 +8,9 @@ use artigraph::model::loss::{
 };
 use burn::prelude::*;
 
+/// The backend's RNG is one per process, so tests that draw weights or tensors from it take turns.
+static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn device() -> Device {
     DeviceChoice::Ndarray.device()
 }
@@ -170,6 +173,7 @@ fn the_axis_terms_are_sign_agnostic_and_measure_distance_to_the_line() {
 
 #[test]
 fn gine_aggregates_messages_by_target() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let conv = GineConvConfig::new(2, 3).init(&device());
     // Edges 0→2, 1→2, 2→0: node 2 receives two messages, node 0 one, node 1 none.
     let messages = t2(&[1.0, 2.0, 10.0, 20.0, 5.0, 5.0], 2);
@@ -188,6 +192,7 @@ fn gine_aggregates_messages_by_target() {
 
 #[test]
 fn message_passing_and_edge_update_are_equivariant_to_node_order() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     let d = device();
     let conv = GineConvConfig::new(4, 6).init(&d);
     let edges = EdgeUpdateConfig::new(6).with_hidden(8).init(&d);
@@ -228,6 +233,7 @@ fn message_passing_and_edge_update_are_equivariant_to_node_order() {
 
 #[test]
 fn a_tiny_decomposer_overfits_two_graphs() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
     use artigraph::model::mpnn::MpnnConfig;
     use burn::optim::{AdamConfig, GradientsParams};
     let d = device().autodiff();
@@ -347,4 +353,76 @@ fn the_name_term_is_the_cross_entropy_over_the_objects_distinct_names() {
     assert_eq!(scalar(without.names), 0.0);
     let gap = scalar(with.total) - scalar(without.total);
     assert!((gap as f64 - expected).abs() < 1e-5, "{gap}");
+}
+
+#[test]
+fn an_ensembles_first_member_is_the_single_network_and_its_answer_the_members_mean() {
+    let _turn = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+    use artigraph::model::mpnn::MpnnConfig;
+    let d = device();
+    let config = MpnnConfig::new()
+        .with_input_dim(8)
+        .with_geometry_dim(0)
+        .with_pair_geometry_dim(0)
+        .with_hidden(16)
+        .with_lang_dim(4)
+        .with_edge_hidden(16);
+    d.seed(5);
+    let psi = Tensor::<2>::random([3, 8], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+    let edge_index = Tensor::<1, Int>::from_data(
+        TensorData::new(vec![0i64, 0, 1, 1, 2, 2, 1, 2, 0, 2, 0, 1], [12]),
+        &d,
+    )
+    .reshape([2, 6]);
+    d.seed(7);
+    let single = config.init(&d).forward(psi.clone(), edge_index.clone());
+    d.seed(7);
+    let ensemble = config.clone().with_members(Some(3)).init(&d);
+    let members = ensemble.forward_members(psi.clone(), edge_index.clone(), None);
+    assert_eq!(members.len(), 3);
+    let rows = |t: &Tensor<2>| t.to_data().try_to_vec::<f32>().unwrap();
+    assert_eq!(rows(&members[0].lang), rows(&single.lang));
+    assert_eq!(rows(&members[0].chi), rows(&single.chi));
+    assert_ne!(rows(&members[1].chi), rows(&members[0].chi));
+    // Names and logits are the members' plain mean.
+    let mean = ensemble.forward(psi, edge_index);
+    let by_hand: Vec<f32> = (0..rows(&mean.chi).len())
+        .map(|k| members.iter().map(|m| rows(&m.chi)[k]).sum::<f32>() / 3.0)
+        .collect();
+    for (a, b) in rows(&mean.chi).iter().zip(&by_hand) {
+        assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+    }
+}
+
+#[test]
+fn the_ensembles_axis_is_the_mean_of_its_members_axes_up_to_sign() {
+    use artigraph::model::mpnn::{MpnnOutput, mean_output};
+    // One pair: the members' axes point opposite ways with different lengths, and a little apart.
+    let output = |axis: [f32; 3], pivot: [f32; 3], span: f32| MpnnOutput {
+        lang: t2(&[1.0, 2.0], 2),
+        chi: t2(&[0.5, 1.0, -1.0, 0.2, 0.4], 5),
+        joint_axis: Some(t2(
+            &[
+                axis[0], axis[1], axis[2], pivot[0], pivot[1], pivot[2], span,
+            ],
+            7,
+        )),
+    };
+    let mean = mean_output(vec![
+        output([1.0, 0.1, 0.0], [0.0, 0.0, 0.0], 1.0),
+        output([-3.0, 0.3, 0.0], [0.2, 0.4, 0.0], 2.0),
+    ]);
+    let head = mean
+        .joint_axis
+        .unwrap()
+        .to_data()
+        .try_to_vec::<f32>()
+        .unwrap();
+    let n = (head[0].powi(2) + head[1].powi(2) + head[2].powi(2)).sqrt();
+    // Turned to the first member's side, the two directions (1, ±0.1, 0)/|·| meet on x.
+    assert!(
+        (head[0] / n - 1.0).abs() < 1e-6 && (head[1] / n).abs() < 1e-6,
+        "{head:?}"
+    );
+    assert_eq!(&head[3..], &[0.1, 0.2, 0.0, 1.5]);
 }

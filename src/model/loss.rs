@@ -107,6 +107,38 @@ pub struct DecompositionLoss {
     pub names: Tensor<1>,
 }
 
+impl DecompositionLoss {
+    /// Each term's mean over the members of an ensemble ([`crate::model::mpnn::MpnnConfig::members`]), each
+    /// trained on its own answer.
+    ///
+    /// # Panics
+    /// When `losses` is empty.
+    pub fn mean(mut losses: Vec<DecompositionLoss>) -> DecompositionLoss {
+        if losses.len() == 1 {
+            return losses.remove(0);
+        }
+        let n = losses.len() as f64;
+        let term = |get: fn(&DecompositionLoss) -> &Tensor<1>| {
+            let first = get(&losses[0]).clone();
+            losses[1..]
+                .iter()
+                .fold(first, |sum, l| sum + get(l).clone())
+                / n
+        };
+        DecompositionLoss {
+            total: term(|l| &l.total),
+            lang: term(|l| &l.lang),
+            conf: term(|l| &l.conf),
+            joint_type: term(|l| &l.joint_type),
+            state: term(|l| &l.state),
+            axis: term(|l| &l.axis),
+            pivot: term(|l| &l.pivot),
+            span: term(|l| &l.span),
+            names: term(|l| &l.names),
+        }
+    }
+}
+
 /// Σ mask · values / max(Σ mask, 1).
 fn masked_mean(values: Tensor<1>, mask: Tensor<1>) -> Tensor<1> {
     let count = mask.clone().sum().clamp_min(1.0);

@@ -9,7 +9,7 @@ use burn::tensor::activation::relu;
 
 use super::edge_update::{EdgeUpdate, EdgeUpdateConfig, JOINT_VECTOR_DIM};
 use super::gine::{Aggregation, GineConv, GineConvConfig};
-use super::joint_axis::{JointAxisConfig, JointAxisHead};
+use super::joint_axis::{AXIS, JOINT_AXIS_DIM, JointAxisConfig, JointAxisHead, PIVOT};
 use crate::ops::linear::linear_rows;
 use crate::ops::message::EdgeList;
 
@@ -58,10 +58,45 @@ pub struct MpnnConfig {
     /// the cloud's own frame ([`crate::eval::turns`]): its test split, `eval` and `decompose`. Each turn costs
     /// one more tokenizer and network pass. Changes no weight; `null` is one reading.
     pub turns: Option<usize>,
+    /// Networks trained side by side, each from its own initial weights on the same batches and on its own
+    /// loss, their answers averaged (a deep ensemble, [`Mpnn::forward_members`]): with some 120 real training
+    /// objects, much of one network's error on an unseen object is its own draw. Each costs one more network
+    /// pass in training and reading; `null` is one.
+    pub members: Option<usize>,
 }
 
 impl MpnnConfig {
     pub fn init(&self, device: &Device) -> Mpnn {
+        let (rounds, lang_head, axis_head) = self.init_network(device);
+        // The further members after the first, so that its weights are the single network's of the same seed.
+        let members = (1..self.members())
+            .map(|_| {
+                let (rounds, lang_head, axis_head) = self.init_network(device);
+                MpnnMember {
+                    rounds,
+                    lang_head,
+                    axis_head,
+                }
+            })
+            .collect();
+        Mpnn {
+            rounds,
+            lang_head,
+            axis_head,
+            members,
+            input_dim: self.input_dim,
+            snap_axes: self.axis_snap == Some(true),
+            snap_pivots: self.pivot_snap == Some(true),
+            turns: self.turns.unwrap_or(1).max(1),
+        }
+    }
+
+    /// Networks in the ensemble ([`MpnnConfig::members`]), at least one.
+    pub fn members(&self) -> usize {
+        self.members.unwrap_or(1).max(1)
+    }
+
+    fn init_network(&self, device: &Device) -> (Vec<MpnnRound>, Linear, Option<JointAxisHead>) {
         let rounds = (0..self.iterations.max(1))
             .map(|t| {
                 let input = if t == 0 {
@@ -87,15 +122,7 @@ impl MpnnConfig {
                 .with_hidden(hidden)
                 .init(device)
         });
-        Mpnn {
-            rounds,
-            lang_head,
-            axis_head,
-            input_dim: self.input_dim,
-            snap_axes: self.axis_snap == Some(true),
-            snap_pivots: self.pivot_snap == Some(true),
-            turns: self.turns.unwrap_or(1).max(1),
-        }
+        (rounds, lang_head, axis_head)
     }
 }
 
@@ -110,6 +137,9 @@ pub struct Mpnn {
     rounds: Vec<MpnnRound>,
     lang_head: Linear,
     axis_head: Option<JointAxisHead>,
+    /// The ensemble's networks after the first, which is the fields above ([`MpnnConfig::members`]): empty for
+    /// one network, so that its checkpoints are those written before ensembles.
+    members: Vec<MpnnMember>,
     /// Where the part geometry starts in a node's features.
     #[module(skip)]
     input_dim: usize,
@@ -119,6 +149,14 @@ pub struct Mpnn {
     snap_pivots: bool,
     #[module(skip)]
     turns: usize,
+}
+
+/// One more network of an ensemble: the first's layers, with weights of its own.
+#[derive(Module, Debug)]
+pub struct MpnnMember {
+    rounds: Vec<MpnnRound>,
+    lang_head: Linear,
+    axis_head: Option<JointAxisHead>,
 }
 
 /// The network's answer for a batch of graphs.
@@ -164,13 +202,23 @@ impl Mpnn {
     }
 
     /// [`forward`](Self::forward) with the pair geometry g_ij ([num_edges, pair_geometry_dim]) that a model
-    /// configured with `pair_geometry_dim` > 0 takes.
+    /// configured with `pair_geometry_dim` > 0 takes: the ensemble's answers averaged ([`mean_output`]).
     pub fn forward_with_pairs(
         &self,
         psi: Tensor<2>,
         edge_index: Tensor<2, Int>,
         pairs: Option<Tensor<2>>,
     ) -> MpnnOutput {
+        mean_output(self.forward_members(psi, edge_index, pairs))
+    }
+
+    /// Each network's own answer, the first first: what each is trained on.
+    pub fn forward_members(
+        &self,
+        psi: Tensor<2>,
+        edge_index: Tensor<2, Int>,
+        pairs: Option<Tensor<2>>,
+    ) -> Vec<MpnnOutput> {
         let [_, num_edges] = edge_index.dims();
         // Read to the host once; every round's layers gather and scatter over it.
         let edges = Arc::new(EdgeList::new(&edge_index, psi.dims()[0]));
@@ -181,27 +229,101 @@ impl Mpnn {
                     .narrow(1, self.input_dim, width - self.input_dim)
             })
         });
-        let mut x = psi;
-        let mut e = Tensor::<2>::zeros([num_edges, JOINT_VECTOR_DIM], &x.device());
-        for (t, round) in self.rounds.iter().enumerate() {
-            let x_next = if t == 0 {
-                round.conv.forward_from_zero_edges(x, &edges)
-            } else {
-                round.conv.forward_on_edges(x, &edges, e.clone())
-            };
-            x = relu(x_next); // [num_nodes, hidden]
-            e = round
-                .edge
-                .forward_on_edges(x.clone(), &edges, e, pairs.clone()); // [num_edges, 5]
+        let first = (&self.rounds[..], &self.lang_head, self.axis_head.as_ref());
+        let others = self
+            .members
+            .iter()
+            .map(|m| (&m.rounds[..], &m.lang_head, m.axis_head.as_ref()));
+        std::iter::once(first)
+            .chain(others)
+            .map(|(rounds, lang_head, axis_head)| {
+                let mut x = psi.clone();
+                let mut e = Tensor::<2>::zeros([num_edges, JOINT_VECTOR_DIM], &x.device());
+                for (t, round) in rounds.iter().enumerate() {
+                    let x_next = if t == 0 {
+                        round.conv.forward_from_zero_edges(x, &edges)
+                    } else {
+                        round.conv.forward_on_edges(x, &edges, e.clone())
+                    };
+                    x = relu(x_next); // [num_nodes, hidden]
+                    e = round
+                        .edge
+                        .forward_on_edges(x.clone(), &edges, e, pairs.clone()); // [num_edges, 5]
+                }
+                let joint_axis = axis_head.map(|head| {
+                    head.forward(
+                        x.clone(),
+                        &edges,
+                        e.clone(),
+                        pairs.clone(),
+                        geometry.clone(),
+                    )
+                });
+                MpnnOutput {
+                    lang: linear_rows(lang_head, x),
+                    chi: e,
+                    joint_axis,
+                }
+            })
+            .collect()
+    }
+}
+
+/// The ensemble's answer: names, logits, states, pivots and spans averaged as they stand. An axis and its
+/// negative are the same joint, so each member's axis is made unit and turned to the first member's side
+/// before the mean.
+///
+/// # Panics
+/// When `outputs` is empty; [`Mpnn::forward_members`] gives at least one.
+pub fn mean_output(mut outputs: Vec<MpnnOutput>) -> MpnnOutput {
+    if outputs.len() == 1 {
+        return outputs.remove(0);
+    }
+    let n = outputs.len() as f32;
+    let mean = |mut ts: Vec<Tensor<2>>| {
+        let first = ts.remove(0);
+        ts.into_iter().fold(first, |sum, t| sum + t) / n
+    };
+    let lang = mean(outputs.iter().map(|o| o.lang.clone()).collect());
+    let chi = mean(outputs.iter().map(|o| o.chi.clone()).collect());
+    let heads: Option<Vec<Tensor<2>>> = outputs.iter().map(|o| o.joint_axis.clone()).collect();
+    let joint_axis = heads.map(|heads| {
+        let unit = |h: &Tensor<2>| {
+            let axis = h.clone().narrow(1, AXIS.start, AXIS.len());
+            let norm = axis
+                .clone()
+                .powi_scalar(2)
+                .sum_dim(1)
+                .sqrt()
+                .clamp_min(1e-12);
+            axis / norm
+        };
+        let reference = unit(&heads[0]);
+        let mut axis = reference.zeros_like();
+        for h in &heads {
+            let a = unit(h);
+            let side = (a.clone() * reference.clone())
+                .sum_dim(1)
+                .greater_equal_elem(0.0)
+                .float()
+                .mul_scalar(2.0)
+                .sub_scalar(1.0); // [num_edges, 1]: ±1
+            axis = axis + a * side;
         }
-        let joint_axis = self
-            .axis_head
-            .as_ref()
-            .map(|head| head.forward(x.clone(), &edges, e.clone(), pairs, geometry));
-        MpnnOutput {
-            lang: linear_rows(&self.lang_head, x),
-            chi: e,
-            joint_axis,
-        }
+        let rest = mean(
+            heads
+                .iter()
+                .map(|h| {
+                    h.clone()
+                        .narrow(1, PIVOT.start, JOINT_AXIS_DIM - PIVOT.start)
+                })
+                .collect(),
+        );
+        Tensor::cat(vec![axis / n, rest], 1)
+    });
+    MpnnOutput {
+        lang,
+        chi,
+        joint_axis,
     }
 }

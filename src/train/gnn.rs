@@ -32,9 +32,10 @@ use crate::graph::{GraphBatch, GraphBatcher, GraphDataset, GraphSample, NameTabl
 use crate::model::edge_update::JOINT_VECTOR_DIM;
 use crate::model::joint_axis::JOINT_AXIS_DIM;
 use crate::model::loss::{
-    AxisTargets, LossTargets, LossWeights, NAME_TEMPERATURE, NameTargets, decomposition_loss,
+    AxisTargets, DecompositionLoss, LossTargets, LossWeights, NAME_TEMPERATURE, NameTargets,
+    decomposition_loss,
 };
-use crate::model::mpnn::{Mpnn, MpnnConfig};
+use crate::model::mpnn::{Mpnn, MpnnConfig, mean_output};
 
 #[derive(Config, Debug)]
 pub struct GnnTrainingConfig {
@@ -428,7 +429,8 @@ impl GnnModel {
     }
 
     fn step_output(&self, batch: &DecomposerBatch) -> GnnStepOutput {
-        let out = self.mpnn.forward_with_pairs(
+        // Each member of an ensemble is trained on its own answer; the figures are the ensemble's.
+        let outputs = self.mpnn.forward_members(
             batch.psi.clone(),
             batch.graph.edge_index.clone(),
             batch.pairs.clone(),
@@ -446,14 +448,23 @@ impl GnnModel {
             .with_span(Some(span))
             .with_names(Some(names))
             .with_name_temperature(Some(name_temperature));
-        let figures = batch_figures(out.lang.clone(), out.chi.clone(), &batch.graph);
-        let loss = decomposition_loss(
-            out.lang,
-            out.chi,
-            out.joint_axis,
-            &loss_targets(&batch.graph),
-            &weights,
+        let targets = loss_targets(&batch.graph);
+        let loss = DecompositionLoss::mean(
+            outputs
+                .iter()
+                .map(|out| {
+                    decomposition_loss(
+                        out.lang.clone(),
+                        out.chi.clone(),
+                        out.joint_axis.clone(),
+                        &targets,
+                        &weights,
+                    )
+                })
+                .collect(),
         );
+        let out = mean_output(outputs);
+        let figures = batch_figures(out.lang, out.chi, &batch.graph);
         GnnStepOutput {
             loss: loss.total,
             lang: loss.lang,
