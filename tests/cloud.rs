@@ -468,4 +468,10 @@ fn a_hinge_pivot_is_read_at_the_edge_beside_the_parent() {
     // A child of one point has no cross-section: the prediction is kept.
     let kept = artigraph::cloud::hinge_pivot(axis, [0.1, 0.1, 0.5], &panel, &door[..1]);
     assert_eq!(kept, [0.1, 0.1, 0.5]);
+    // A knob, as deep as it is wide across the axis, turns about its middle, not an edge: the prediction is kept.
+    let knob: Vec<[f32; 3]> = (0..=10)
+        .flat_map(|a| (0..=10).map(move |b| [-(a as f32) / 20.0, -(b as f32) / 25.0, 0.5]))
+        .collect();
+    let kept = artigraph::cloud::hinge_pivot(axis, [-0.5, 0.4, 0.5], &panel, &knob);
+    assert_eq!(kept, [-0.5, 0.4, 0.5]);
 }

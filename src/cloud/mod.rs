@@ -21,8 +21,9 @@ pub use kinematics::{
     forward_kinematics, joint_motion, rest_state, sample_state, sample_state_closed,
 };
 pub use part_axes::{
-    HINGE_PARENT_WEIGHT, PART_DIRECTION_DIM, PART_DIRECTIONS, hinge_pivot, joint_axis_candidates,
-    nearest_direction, part_direction_features, part_directions, points_by_part,
+    HINGE_MAX_ASPECT, HINGE_PARENT_WEIGHT, PART_DIRECTION_DIM, PART_DIRECTIONS, hinge_pivot,
+    joint_axis_candidates, nearest_direction, part_direction_features, part_directions,
+    points_by_part,
 };
 pub use part_chamfer::group_part_chamfer;
 pub use part_geometry::{

@@ -94,12 +94,18 @@ pub fn nearest_direction(axis: [f32; 3], candidates: impl Iterator<Item = [f32; 
 /// ([`hinge_pivot`]); chosen on `checkpoints/partnet`'s validation split (docs/gnn.md).
 pub const HINGE_PARENT_WEIGHT: f32 = 5.0;
 
+/// The squattest cross-section, short side over long, that [`hinge_pivot`] reads as a slab turning about its edge.
+/// A door, lid or screen seen along its hinge is thin; a faucet's lever, a knob or a bucket's handle is not, and
+/// keeps the head's own pivot (the faucets' error on the partnet run's test split went from 16.6 to 8.1).
+/// Chosen on `checkpoints/partnet`'s validation split (docs/gnn.md).
+pub const HINGE_MAX_ASPECT: f32 = 0.25;
+
 /// A hinge's pivot read off the child's cross-section. Seen along the unit `axis`, a door, lid or handle turns
 /// about a corner or an edge's midpoint of its principal rectangle, and about the one beside its parent. Of the
 /// nine points of that rectangle (its corners, edge midpoints and centre), the one nearest `pivot` plus
 /// [`HINGE_PARENT_WEIGHT`] times its distance to the parent's nearest point, both across the axis, is returned
 /// at `pivot`'s height along the axis; `pivot` itself when the child has fewer than two points or the parent
-/// none. `parent` and `child` are the two parts' points ([`points_by_part`]).
+/// none, or when the rectangle is squatter than [`HINGE_MAX_ASPECT`]. `parent` and `child` are the two parts' points ([`points_by_part`]).
 pub fn hinge_pivot(
     axis: [f32; 3],
     pivot: [f32; 3],
@@ -153,6 +159,13 @@ pub fn hinge_pivot(
             lo[k] = lo[k].min(t);
             hi[k] = hi[k].max(t);
         }
+    }
+    let (short, long) = {
+        let (a, b) = (hi[0] - lo[0], hi[1] - lo[1]);
+        (a.min(b), a.max(b))
+    };
+    if short > HINGE_MAX_ASPECT * long {
+        return pivot;
     }
     let predicted = across(pivot);
     let distance =
