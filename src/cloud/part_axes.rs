@@ -105,7 +105,8 @@ pub const HINGE_MAX_ASPECT: f32 = 0.25;
 /// nine points of that rectangle (its corners, edge midpoints and centre), the one nearest `pivot` plus
 /// [`HINGE_PARENT_WEIGHT`] times its distance to the parent's nearest point, both across the axis, is returned
 /// at `pivot`'s height along the axis; `pivot` itself when the child has fewer than two points or the parent
-/// none, or when the rectangle is squatter than [`HINGE_MAX_ASPECT`]. `parent` and `child` are the two parts' points ([`points_by_part`]).
+/// none, or when the rectangle is squatter than [`HINGE_MAX_ASPECT`]. `parent` and `child` are the two parts'
+/// points ([`points_by_part`]).
 pub fn hinge_pivot(
     axis: [f32; 3],
     pivot: [f32; 3],
@@ -132,11 +133,10 @@ pub fn hinge_pivot(
         axis[0] * u[1] - axis[1] * u[0],
     ];
     let across = |p: [f32; 3]| [dot(p, u), dot(p, v)];
-    let child_points: Vec<[f32; 2]> = child.iter().map(|&p| across(p)).collect();
-    let parent_points: Vec<[f32; 2]> = parent.iter().map(|&p| across(p)).collect();
-    if child_points.len() < 2 || parent_points.is_empty() {
+    if child.len() < 2 || parent.is_empty() {
         return pivot;
     }
+    let child_points: Vec<[f32; 2]> = child.iter().map(|&p| across(p)).collect();
     // The child's principal rectangle across the axis.
     let n = child_points.len() as f32;
     let mean = child_points
@@ -167,6 +167,8 @@ pub fn hinge_pivot(
     if short > HINGE_MAX_ASPECT * long {
         return pivot;
     }
+    // Projected only for a slab: a squatter child never reads them.
+    let parent_points: Vec<[f32; 2]> = parent.iter().map(|&p| across(p)).collect();
     let predicted = across(pivot);
     let distance =
         |a: [f32; 2], b: [f32; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();

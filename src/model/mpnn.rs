@@ -298,9 +298,10 @@ pub fn mean_output(mut outputs: Vec<MpnnOutput>) -> MpnnOutput {
                 .clamp_min(1e-12);
             axis / norm
         };
+        // The first member is on its own side.
         let reference = unit(&heads[0]);
-        let mut axis = reference.zeros_like();
-        for h in &heads {
+        let mut axis = reference.clone();
+        for h in &heads[1..] {
             let a = unit(h);
             let side = (a.clone() * reference.clone())
                 .sum_dim(1)
